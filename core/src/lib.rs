@@ -13,7 +13,9 @@
 //! - [`scenario`] and [`episode`]: a scenario and the episode rules (reward, termination).
 //! - [`baseline`]: the deterministic rules of the random baseline box.
 //! - [`policy`]: the actor's inference from a checksummed weights file, behind the
-//!   [`Policy`](policy::Policy) trait.
+//!   [`Policy`](policy::Policy) trait: the f32 actor and the int8
+//!   [`QuantizedActor`](policy::quantized::QuantizedActor).
+//! - [`controller`]: own state + measured obstacles → observation → policy → physical command.
 //!
 //! ## Invariants
 //! - No heap: every buffer has a size known at compile time; state and scratch live on the stack.
@@ -35,6 +37,7 @@
 )]
 
 pub mod baseline;
+pub mod controller;
 pub mod cpa;
 pub mod dynamics;
 pub mod episode;

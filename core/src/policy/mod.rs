@@ -1,12 +1,19 @@
 //! Policies: the actor network's inference, read without allocation from a weights file.
 //!
-//! - [`weights`]: the versioned, checksummed little-endian weights format (`VEERACTR`), parsed
-//!   from `&[u8]` (so firmware can `include_bytes!` it) into a zero-copy [`weights::Weights`] view.
+//! - [`weights`]: the versioned, checksummed little-endian f32 weights format (`VEERACTR`),
+//!   parsed from `&[u8]` (so firmware can `include_bytes!` it) into a zero-copy
+//!   [`weights::Weights`] view.
 //! - [`actor`]: the f32 [`actor::Actor`]: hidden layers ReLU, output tanh.
+//! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
+//!   from the quantized input to the output layer's accumulators.
+//! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization.
 //!
-//! Every policy implements [`Policy`], the one call a controller makes each control period.
+//! Every policy implements [`Policy`], the one call a [`Controller`](crate::controller::Controller)
+//! makes each control period.
 
 pub mod actor;
+pub mod kernel;
+pub mod quantized;
 pub mod weights;
 
 use crate::error::Error;
@@ -20,4 +27,14 @@ pub trait Policy {
     /// The action for observation `obs`. Errors: [`Error::WrongInputLen`], or
     /// [`Error::NonFinite`] if an input is not finite.
     fn act(&self, obs: &[f32]) -> Result<Action, Error>;
+}
+
+impl<P: Policy + ?Sized> Policy for &P {
+    fn input_len(&self) -> usize {
+        (**self).input_len()
+    }
+
+    fn act(&self, obs: &[f32]) -> Result<Action, Error> {
+        (**self).act(obs)
+    }
 }

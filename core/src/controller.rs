@@ -1,0 +1,65 @@
+//! The controller: the one call robot firmware makes each control period.
+//!
+//! [`Controller::command`] takes the own state and the measured obstacles, builds the paper's
+//! observation with [`Observation::build`] (the very function training used), runs the policy
+//! and maps its action to the model's physical input with [`Dynamics::input`].
+//!
+//! Invariants: the policy's input length equals the model's observation length (checked once in
+//! [`Controller::new`]); no allocation; every bad measurement (NaN, infinite, absurdly large) is
+//! an [`Error`], never a panic and never a command.
+//!
+//! Worst-case stack of one `command` call (thumbv7em, release), measured with the firmware's
+//! stack painting: see `firmware-sim/README.md`. The dominant part is the policy's scratch: the
+//! int8 actor's two 256-byte activation buffers and 64 bytes of accumulators, or the f32 actor's
+//! two 1 KiB vectors.
+
+use crate::dynamics::Dynamics;
+use crate::error::Error;
+use crate::observation::Observation;
+use crate::obstacle::Obstacle;
+use crate::policy::Policy;
+use crate::state::{Action, State};
+
+/// A policy bound to a dynamics model.
+#[derive(Debug, Clone)]
+pub struct Controller<P, D> {
+    policy: P,
+    model: D,
+}
+
+impl<P: Policy, D: Dynamics> Controller<P, D> {
+    /// Binds `policy` to `model`. Errors: [`Error::WrongInputLen`] if the policy does not take the
+    /// model's observation length.
+    pub fn new(policy: P, model: D) -> Result<Self, Error> {
+        let expected = Observation::len_for(model.preset());
+        if policy.input_len() != expected {
+            return Err(Error::WrongInputLen {
+                expected,
+                given: policy.input_len(),
+            });
+        }
+        Ok(Controller { policy, model })
+    }
+
+    /// The policy.
+    pub fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    /// The model.
+    pub fn model(&self) -> &D {
+        &self.model
+    }
+
+    /// The normalised action a ∈ [−1, 1]² for `own` among the measured `obstacles`.
+    pub fn action(&self, own: &State, obstacles: &[Obstacle]) -> Result<Action, Error> {
+        let obs = Observation::build(self.model.preset(), own, obstacles)?;
+        self.policy.act(obs.as_slice())
+    }
+
+    /// The physical command for `own` among the measured `obstacles`: the call made each control
+    /// period.
+    pub fn command(&self, own: &State, obstacles: &[Obstacle]) -> Result<D::Input, Error> {
+        Ok(self.model.input(self.action(own, obstacles)?))
+    }
+}

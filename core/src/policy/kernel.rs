@@ -1,0 +1,289 @@
+//! Integer kernels of the int8 actor: the packed weight layout, the exact int8 matrix–vector
+//! product and TFLite's fixed-point requantization.
+//!
+//! ## Packed weight layout
+//! A layer with `rows` outputs and `cols` inputs is stored with the rows padded to an even count
+//! R = 2⌈rows/2⌉ and the columns to a multiple of four C = 4⌈cols/4⌉ (see [`padded`]), in tiles
+//! of 2 rows × 4 columns. Weight w_ji (row j, column i) is the byte at
+//! [`packed_index`]`(j, i, C)` = ((j/2)·(C/4) + i/4)·8 + (j mod 2)·4 + (i mod 4), stored as
+//! `w + 128` (an unsigned byte) when i is even and as the two's-complement byte of w when i is
+//! odd. Weights lie in [−127, 127] (symmetric int8); padding weights are 0.
+//!
+//! Why this shape: on a Cortex-M4 one 32-bit load of a tile row holds the halfwords
+//! h₀ = 256·w₁ + (w₀ + 128) and h₁ = 256·w₃ + (w₂ + 128). `SMLAD` of that word with (x₁, x₃),
+//! plus `SMLAD` of its `UXTB16` (w₀ + 128, w₂ + 128) with (256·x₀ − x₁, 256·x₂ − x₃), adds
+//! 256·Σ wᵢxᵢ + 32768·(x₀ + x₂): four multiply-adds in three instructions and no sign extension
+//! of the weights. The two rows of a tile share the input words. Every kernel returns the exact
+//! integer dot product, so all of them agree bit for bit.
+//!
+//! ## Invariants of [`dot_rows`]
+//! Activations lie in [−127, 127] (the requantization clamps there), so 256·x₀ − x₁ fits an
+//! i16, and with at most [`MAX_WIDTH`](super::weights::MAX_WIDTH) columns |Σ wx| < 2²³: every
+//! intermediate fits an i32.
+
+/// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
+pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
+    (rows.div_ceil(2) * 2, cols.div_ceil(4) * 4)
+}
+
+/// Byte index of w_ji in a packed layer with `cols_padded` columns (see the module docs).
+pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
+    ((j / 2) * (cols_padded / 4) + i / 4) * 8 + (j % 2) * 4 + i % 4
+}
+
+/// The stored byte of weight `w` at column `i`.
+pub const fn encode(w: i8, i: usize) -> u8 {
+    if i % 2 == 0 {
+        (w as i16 + 128) as u8
+    } else {
+        w as u8
+    }
+}
+
+/// The weight held by stored byte `b` at column `i`.
+pub const fn decode(b: u8, i: usize) -> i8 {
+    if i % 2 == 0 {
+        (b as i16 - 128) as i8
+    } else {
+        b as i8
+    }
+}
+
+/// out_j = Σᵢ w_ji·xᵢ for every padded row j, exactly.
+///
+/// `packed` is one layer in the packed layout with `x.len()` padded columns (a multiple of 4) and
+/// `out.len()` padded rows (even); `x` holds activations in [−127, 127]. Shorter slices are read
+/// as far as they go: this never panics, but the caller's shapes decide the result.
+pub fn dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+    portable_dot_rows(packed, x, out);
+}
+
+/// The portable kernel: decodes each tile and sums in i32.
+fn portable_dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+    let tile_row = 2 * x.len();
+    for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
+        let (mut a0, mut a1) = (0i32, 0i32);
+        for (tile, xs) in pair.chunks_exact(8).zip(x.chunks_exact(4)) {
+            if let ([w0, w1, w2, w3, v0, v1, v2, v3], [x0, x1, x2, x3]) = (tile, xs) {
+                let (x0, x1, x2, x3) = (*x0 as i32, *x1 as i32, *x2 as i32, *x3 as i32);
+                a0 += (*w0 as i32 - 128) * x0
+                    + (*w1 as i8 as i32) * x1
+                    + (*w2 as i32 - 128) * x2
+                    + (*w3 as i8 as i32) * x3;
+                a1 += (*v0 as i32 - 128) * x0
+                    + (*v1 as i8 as i32) * x1
+                    + (*v2 as i32 - 128) * x2
+                    + (*v3 as i8 as i32) * x3;
+            }
+        }
+        let mut sums = [a0, a1].into_iter();
+        for o in acc.iter_mut() {
+            *o = sums.next().unwrap_or(0);
+        }
+    }
+}
+
+/// TFLite's `SaturatingRoundingDoublingHighMul`: the high 32 bits of 2·a·b rounded to nearest,
+/// ties toward +∞ (its negative nudge is 1 − 2³⁰, not −2³⁰), saturating the one overflowing case
+/// a = b = i32::MIN.
+pub const fn saturating_rounding_doubling_high_mul(a: i32, b: i32) -> i32 {
+    if a == i32::MIN && b == i32::MIN {
+        return i32::MAX;
+    }
+    let ab = a as i64 * b as i64;
+    let nudge = if ab >= 0 { 1 << 30 } else { 1 - (1 << 30) };
+    // Integer division truncates toward zero, as in C++: that is what makes the nudge round.
+    ((ab + nudge) / (1i64 << 31)) as i32
+}
+
+/// TFLite's `RoundingDivideByPOT`: x / 2^exponent rounded to nearest, ties away from zero;
+/// `exponent` in 0 ..= 31.
+pub const fn rounding_divide_by_pot(x: i32, exponent: u32) -> i32 {
+    let exponent = if exponent > 31 { 31 } else { exponent };
+    let mask = ((1u64 << exponent) - 1) as i32;
+    let remainder = x & mask;
+    let threshold = (mask >> 1) + (x < 0) as i32;
+    (x >> exponent) + (remainder > threshold) as i32
+}
+
+/// TFLite's `MultiplyByQuantizedMultiplier`: x · m · 2^(shift − 31) with the reference kernels'
+/// two roundings (the high multiply's ties toward +∞, then the shift's ties away from zero). `m` is a Q31 multiplier in [2³⁰, 2³¹) (or 0); `shift` in −31 ..= 30, positive
+/// shifts left (the left shift wraps like the reference's int32 arithmetic on real hardware).
+pub const fn multiply_by_quantized_multiplier(x: i32, m: i32, shift: i32) -> i32 {
+    let left = if shift > 0 { shift as u32 } else { 0 };
+    let right = if shift < 0 { shift.unsigned_abs() } else { 0 };
+    rounding_divide_by_pot(
+        saturating_rounding_doubling_high_mul(x.wrapping_shl(left), m),
+        right,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
+
+    /// A tiny LCG for test data (reproducible, no dependency).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> u32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 33) as u32
+        }
+        /// Uniform in [−127, 127].
+        fn weight(&mut self) -> i8 {
+            ((self.next() % 255) as i32 - 127) as i8
+        }
+    }
+
+    /// Packs a row-major rows × cols matrix.
+    pub(crate) fn pack(w: &[i8], rows: usize, cols: usize) -> Vec<u8> {
+        let (rp, cp) = padded(rows, cols);
+        let mut b = std::vec![0u8; rp * cp];
+        for j in 0..rp {
+            for i in 0..cp {
+                let v = if j < rows && i < cols {
+                    w[j * cols + i]
+                } else {
+                    0
+                };
+                b[packed_index(j, i, cp)] = encode(v, i);
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn dot_rows_equals_an_i64_reference_on_random_shapes() {
+        let mut rng = Lcg(7);
+        for case in 0..300 {
+            let rows = 1 + (rng.next() % 130) as usize;
+            let cols = 1 + (rng.next() % 256) as usize;
+            // Every fifth case at the extremes: the largest |Σ wx| the invariants allow.
+            let extreme = case % 5 == 0;
+            let w: Vec<i8> = (0..rows * cols)
+                .map(|_| match (extreme, rng.next() % 2) {
+                    (true, 0) => 127,
+                    (true, _) => -127,
+                    _ => rng.weight(),
+                })
+                .collect();
+            let (rp, cp) = padded(rows, cols);
+            let mut x = std::vec![0i8; cp];
+            for v in x.iter_mut().take(cols) {
+                *v = if extreme { -127 } else { rng.weight() };
+            }
+            let mut out = std::vec![i32::MIN; rp];
+            dot_rows(&pack(&w, rows, cols), &x, &mut out);
+            for (j, o) in out.iter().enumerate() {
+                let reference: i64 = if j < rows {
+                    (0..cols)
+                        .map(|i| i64::from(w[j * cols + i]) * i64::from(x[i]))
+                        .sum()
+                } else {
+                    0
+                };
+                assert_eq!(i64::from(*o), reference, "case {case} row {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn encode_decode_round_trip_every_weight_and_parity() {
+        for w in -127i8..=127 {
+            for i in 0..4 {
+                assert_eq!(decode(encode(w, i), i), w);
+            }
+        }
+        assert_eq!(encode(0, 0), 128);
+        assert_eq!(encode(-1, 1), 0xff);
+    }
+
+    /// x·m·2^(shift−31) with TFLite's two roundings, modelled in i128 from their definitions:
+    /// ⌊(x·m + 2³⁰) / 2³¹⌋ (nearest, ties up), then nearest with ties away from zero.
+    fn requantize_reference(x: i32, m: i32, shift: i32) -> i32 {
+        fn round_half_away(n: i128, d: i128) -> i128 {
+            let q = (n.abs() + d / 2) / d;
+            if n < 0 {
+                -q
+            } else {
+                q
+            }
+        }
+        let x = if shift > 0 {
+            i128::from(x.wrapping_shl(shift as u32))
+        } else {
+            i128::from(x)
+        };
+        let high = if x == i128::from(i32::MIN) && m == i32::MIN {
+            i128::from(i32::MAX)
+        } else {
+            (x * i128::from(m) + (1 << 30)).div_euclid(1 << 31)
+        };
+        if shift >= 0 {
+            high as i32
+        } else {
+            round_half_away(high, 1 << (-shift)) as i32
+        }
+    }
+
+    #[test]
+    fn requantization_matches_an_independent_model() {
+        let mut rng = Lcg(11);
+        for case in 0..50_000 {
+            let x = (rng.next() as i32) >> (rng.next() % 28);
+            let x = if case % 2 == 0 { x } else { -x };
+            let m = (1 << 30) + (rng.next() % (1 << 30)) as i32;
+            let shift = match case % 10 {
+                0 => (rng.next() % 4) as i32,
+                _ => -((rng.next() % 32) as i32),
+            };
+            let x = if shift > 0 { x >> 5 } else { x };
+            assert_eq!(
+                multiply_by_quantized_multiplier(x, m, shift),
+                requantize_reference(x, m, shift),
+                "x {x} m {m} shift {shift}"
+            );
+        }
+    }
+
+    #[test]
+    fn requantization_edge_cases() {
+        // Saturation: the only overflowing product.
+        assert_eq!(
+            saturating_rounding_doubling_high_mul(i32::MIN, i32::MIN),
+            i32::MAX
+        );
+        assert_eq!(
+            saturating_rounding_doubling_high_mul(i32::MIN, i32::MAX),
+            -i32::MAX
+        );
+        // The high multiply's ties go up, the shift's away from zero.
+        assert_eq!(saturating_rounding_doubling_high_mul(3, 1 << 30), 2); // 1.5
+        assert_eq!(saturating_rounding_doubling_high_mul(-3, 1 << 30), -1); // −1.5
+        assert_eq!(saturating_rounding_doubling_high_mul(-5, 1 << 30), -2); // −2.5
+        assert_eq!(rounding_divide_by_pot(5, 1), 3); // 2.5
+        assert_eq!(rounding_divide_by_pot(-5, 1), -3); // −2.5
+        assert_eq!(rounding_divide_by_pot(-6, 2), -2); // −1.5
+        assert_eq!(rounding_divide_by_pot(-7, 2), -2); // −1.75
+        assert_eq!(rounding_divide_by_pot(-5, 2), -1); // −1.25
+        assert_eq!(rounding_divide_by_pot(7, 0), 7);
+        assert_eq!(rounding_divide_by_pot(i32::MIN, 31), -1);
+        assert_eq!(rounding_divide_by_pot(i32::MAX, 31), 1);
+        assert_eq!(rounding_divide_by_pot(-1, 40), 0); // exponent clamped to 31
+                                                       // Negative shift divides; positive shift multiplies first.
+        assert_eq!(multiply_by_quantized_multiplier(1000, 1 << 30, -1), 250);
+        assert_eq!(multiply_by_quantized_multiplier(1000, 1 << 30, 2), 2000);
+        assert_eq!(multiply_by_quantized_multiplier(-1000, 1 << 30, -3), -63); // −62.5
+        assert_eq!(multiply_by_quantized_multiplier(-20, 1 << 30, -2), -3); // −10 / 4 = −2.5
+        assert_eq!(multiply_by_quantized_multiplier(0, i32::MAX, -31), 0);
+        assert_eq!(
+            multiply_by_quantized_multiplier(i32::MAX, i32::MAX, 0),
+            i32::MAX - 1
+        );
+    }
+}
