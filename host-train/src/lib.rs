@@ -11,6 +11,7 @@
 //! - [`train`]: the training loop (validation, metrics, checkpoints, resume).
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
 //! - [`export`]: the weights file and ONNX.
+//! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 
 pub mod baseline;
@@ -19,6 +20,7 @@ pub mod eval;
 pub mod export;
 pub mod model;
 pub mod plot;
+pub mod quantize;
 pub mod scenario;
 pub mod td3;
 pub mod train;

@@ -51,6 +51,9 @@ enum Command {
     Eval(EvalArgs),
     /// Convert an actor between veer's weights file (.veer) and ONNX (.onnx), either way.
     Convert(ConvertArgs),
+    /// Quantize an f32 actor to int8 (VEERQACT), calibrated on the observations of the episodes
+    /// it drives on a scenario file; prints its accuracy and both actors' success.
+    Quantize(QuantizeArgs),
     /// Measure TD3 training speed: environment steps per second, one update per step.
     Bench(BenchArgs),
     /// Draw the learning curves of several run directories into one PNG.
@@ -141,6 +144,22 @@ struct ConvertArgs {
     /// Model name for an ONNX input (ONNX files carry none): point-mass, robot or kvlcc2.
     #[arg(long, value_enum)]
     model: Option<ModelKind>,
+}
+
+#[derive(Args, Debug)]
+struct QuantizeArgs {
+    /// The f32 actor (.veer or .onnx).
+    actor: PathBuf,
+    /// Scenario file (e.g. the model's validation set) whose episodes, driven by the f32 actor,
+    /// give the calibration observations.
+    #[arg(long)]
+    calibrate: PathBuf,
+    /// Output int8 actor (VEERQACT, e.g. actor.q8); written atomically.
+    #[arg(long)]
+    out: PathBuf,
+    /// Calibrate on the first N scenarios only.
+    #[arg(long)]
+    limit: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -375,6 +394,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => train_cmd(*a),
         Command::Eval(a) => eval_cmd(a),
         Command::Convert(a) => convert_cmd(a),
+        Command::Quantize(a) => quantize_cmd(a),
         Command::Bench(a) => bench_cmd(a),
         Command::Curves(a) => curves_cmd(a),
     }
@@ -769,44 +789,65 @@ fn read_actor(path: &std::path::Path, model: Option<ModelKind>) -> Result<ActorP
     }
 }
 
+/// A loaded actor, f32 (VEERACTR or ONNX) or int8 (VEERQACT), as the closure evaluation runs.
+type ActFn = Box<dyn Fn(&[f32]) -> [f32; 2] + Sync>;
+
+/// Loads the actor at `path` for `model`'s scenarios, checking its model name and input length.
+fn load_policy(path: &std::path::Path, model: ModelKind) -> Result<ActFn> {
+    use veer_core::policy::{actor::Actor, quantized::QuantizedActor, Policy};
+    let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
+    let check = |name: &str, inputs: usize| -> Result<()> {
+        if !name.is_empty() && name != model.name() {
+            bail!(
+                "{}: the actor is for {name:?}, the scenarios for {}",
+                path.display(),
+                model.name()
+            );
+        }
+        if inputs != obs_len {
+            bail!(
+                "{}: the actor takes {inputs} inputs, {} observations have {obs_len}",
+                path.display(),
+                model.name()
+            );
+        }
+        Ok(())
+    };
+    // The process evaluates one actor and exits: leaking its bytes gives the zero-copy actors the
+    // 'static lifetime a boxed closure wants.
+    if raw.starts_with(&veer_core::policy::quantized::MAGIC) {
+        let bytes: &'static [u8] = Box::leak(raw.into_boxed_slice());
+        let q = QuantizedActor::from_bytes(bytes)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        check(q.weights().model(), q.input_len())?;
+        // Observations come from veer-core and the shape was checked: forward cannot fail.
+        return Ok(Box::new(move |obs: &[f32]| {
+            let mut y = [0.0f32; 2];
+            let _ = q.forward(obs, &mut y);
+            y
+        }));
+    }
+    let actor = read_actor(path, Some(model))?;
+    check(&actor.model, usize::from(actor.widths[0]))?;
+    let bytes: &'static [u8] = Box::leak(actor.to_weights_file()?.into_boxed_slice());
+    let f = Actor::from_bytes(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(Box::new(move |obs: &[f32]| {
+        let mut y = [0.0f32; 2];
+        let _ = f.forward(obs, &mut y);
+        y
+    }))
+}
+
 fn eval_cmd(a: EvalArgs) -> Result<()> {
     let file = ScenarioFile::open(&a.scenarios)?;
     let model = file.header().model;
-    let mut actor = read_actor(&a.actor, Some(model))?;
-    if actor.model.is_empty() {
-        actor.model = model.name().into();
-    }
-    if actor.model != model.name() {
-        bail!(
-            "the actor is for {:?}, the scenarios for {}",
-            actor.model,
-            model.name()
-        );
-    }
-    let bytes = actor.to_weights_file()?;
-    let policy =
-        veer_core::policy::actor::Actor::from_bytes(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let act = load_policy(&a.actor, model)?;
     let mut records = file.read_all()?;
     if let Some(n) = a.limit {
         records.truncate(n);
     }
     let cells = file.header().cells();
-    let act = |obs: &[f32]| {
-        let mut y = [0.0f32; 2];
-        // Observations come from veer-core, so the only possible error is a shape mismatch,
-        // caught below before any episode runs.
-        let _ = policy.forward(obs, &mut y);
-        y
-    };
-    use veer_core::policy::Policy;
-    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
-    if policy.input_len() != obs_len {
-        bail!(
-            "the actor takes {} inputs, {} observations have {obs_len}",
-            policy.input_len(),
-            model.name()
-        );
-    }
     let summary = veer_train::with_model!(model, |m| veer_train::eval::evaluate(
         &m, &records, cells, &act
     ))?;
@@ -848,6 +889,56 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
             )?;
             println!("wrote {}", path.display());
         }
+    }
+    Ok(())
+}
+
+fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
+    use veer_train::quantize;
+    let file = ScenarioFile::open(&a.calibrate)?;
+    let model = file.header().model;
+    let mut actor = read_actor(&a.actor, Some(model))?;
+    if actor.model.is_empty() {
+        actor.model = model.name().into();
+    }
+    let f32_bytes = actor.to_weights_file()?;
+    let f32_policy = load_policy(&a.actor, model)?;
+    let mut records = file.read_all()?;
+    if let Some(n) = a.limit {
+        records.truncate(n);
+    }
+    let n_in = usize::from(actor.widths[0]);
+    let calibration = veer_train::with_model!(model, |m| quantize::collect_observations(
+        &m,
+        &records,
+        n_in,
+        &f32_policy
+    ))?;
+    let q8 = quantize::quantize(&actor, &calibration)?;
+    write_atomically(&a.out, |w| std::io::Write::write_all(w, &q8))?;
+    let acc = quantize::accuracy(&f32_bytes, &q8, &calibration)?;
+    println!(
+        "calibrated on {} observations from {} episodes of {}",
+        calibration.len(),
+        records.len(),
+        a.calibrate.display()
+    );
+    println!("wrote {} ({} bytes)", a.out.display(), q8.len());
+    println!(
+        "|a_int8 - a_f32| over the calibration observations: max {:.5}, mean {:.6}",
+        acc.max_abs, acc.mean_abs
+    );
+    let q8_policy = load_policy(&a.out, model)?;
+    let cells = file.header().cells();
+    for (name, p) in [("f32", &f32_policy), ("int8", &q8_policy)] {
+        let s = veer_train::with_model!(model, |m| veer_train::eval::evaluate(
+            &m, &records, cells, p
+        ))?;
+        println!(
+            "success on {}: {name} {:.4}",
+            a.calibrate.display(),
+            s.overall.ratio()
+        );
     }
     Ok(())
 }

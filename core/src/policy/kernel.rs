@@ -1,25 +1,23 @@
-//! Integer kernels of the int8 actor: the packed weight layout, the exact int8 matrix–vector
-//! product and TFLite's fixed-point requantization.
+//! Integer kernels of the int8 actor: the packed weight layout, the exact int8 × int16
+//! matrix–vector product and TFLite's fixed-point requantization.
 //!
 //! ## Packed weight layout
 //! A layer with `rows` outputs and `cols` inputs is stored with the rows padded to an even count
 //! R = 2⌈rows/2⌉ and the columns to a multiple of four C = 4⌈cols/4⌉ (see [`padded`]), in tiles
-//! of 2 rows × 4 columns. Weight w_ji (row j, column i) is the byte at
-//! [`packed_index`]`(j, i, C)` = ((j/2)·(C/4) + i/4)·8 + (j mod 2)·4 + (i mod 4), stored as
-//! `w + 128` (an unsigned byte) when i is even and as the two's-complement byte of w when i is
-//! odd. Weights lie in [−127, 127] (symmetric int8); padding weights are 0.
+//! of 2 rows × 4 columns. Weight w_ji (row j, column i), a two's-complement byte in [−127, 127],
+//! is the byte at [`packed_index`]`(j, i, C)` = ((j/2)·(C/4) + i/4)·8 + (j mod 2)·4 + (i mod 4).
+//! Padding weights are 0.
 //!
-//! Why this shape: on a Cortex-M4 one 32-bit load of a tile row holds the halfwords
-//! h₀ = 256·w₁ + (w₀ + 128) and h₁ = 256·w₃ + (w₂ + 128). `SMLAD` of that word with (x₁, x₃),
-//! plus `SMLAD` of its `UXTB16` (w₀ + 128, w₂ + 128) with (256·x₀ − x₁, 256·x₂ − x₃), adds
-//! 256·Σ wᵢxᵢ + 32768·(x₀ + x₂): four multiply-adds in three instructions and no sign extension
-//! of the weights. The two rows of a tile share the input words. Every kernel returns the exact
-//! integer dot product, so all of them agree bit for bit.
+//! Why this shape: the kernel walks both rows of a tile with one pass over the input, so the
+//! input words are loaded once per row pair, and each row's 4 weights of a tile are one aligned
+//! 32-bit word. On a Cortex-M4, `SXTB16` of that word gives (w₀, w₂) and of the word rotated by 8
+//! gives (w₁, w₃); `SMLAD` with the input halfword pairs (x₀, x₂) and (x₁, x₃) adds the four
+//! products. Every kernel returns the exact integer dot product, so all of them agree bit for bit.
 //!
 //! ## Invariants of [`dot_rows`]
-//! Activations lie in [−127, 127] (the requantization clamps there), so 256·x₀ − x₁ fits an
-//! i16, and with at most [`MAX_WIDTH`](super::weights::MAX_WIDTH) columns |Σ wx| < 2²³: every
-//! intermediate fits an i32.
+//! Activations are i16 codes in [−32767, 32767] and weights in [−127, 127]; with at most
+//! [`MAX_WIDTH`](super::weights::MAX_WIDTH) = 256 columns |Σ wx| ≤ 256·127·32767 < 2³⁰, so every
+//! partial sum fits an i32.
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
@@ -31,49 +29,26 @@ pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
     ((j / 2) * (cols_padded / 4) + i / 4) * 8 + (j % 2) * 4 + i % 4
 }
 
-/// The stored byte of weight `w` at column `i`.
-pub const fn encode(w: i8, i: usize) -> u8 {
-    if i % 2 == 0 {
-        (w as i16 + 128) as u8
-    } else {
-        w as u8
-    }
-}
-
-/// The weight held by stored byte `b` at column `i`.
-pub const fn decode(b: u8, i: usize) -> i8 {
-    if i % 2 == 0 {
-        (b as i16 - 128) as i8
-    } else {
-        b as i8
-    }
-}
-
 /// out_j = Σᵢ w_ji·xᵢ for every padded row j, exactly.
 ///
 /// `packed` is one layer in the packed layout with `x.len()` padded columns (a multiple of 4) and
-/// `out.len()` padded rows (even); `x` holds activations in [−127, 127]. Shorter slices are read
+/// `out.len()` padded rows (even); `x` holds activation codes in [−32767, 32767]. Shorter slices are read
 /// as far as they go: this never panics, but the caller's shapes decide the result.
-pub fn dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     portable_dot_rows(packed, x, out);
 }
 
-/// The portable kernel: decodes each tile and sums in i32.
-fn portable_dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+/// The portable kernel: both rows of each tile against the same 4 inputs, summed in i32.
+fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
         let (mut a0, mut a1) = (0i32, 0i32);
         for (tile, xs) in pair.chunks_exact(8).zip(x.chunks_exact(4)) {
             if let ([w0, w1, w2, w3, v0, v1, v2, v3], [x0, x1, x2, x3]) = (tile, xs) {
                 let (x0, x1, x2, x3) = (*x0 as i32, *x1 as i32, *x2 as i32, *x3 as i32);
-                a0 += (*w0 as i32 - 128) * x0
-                    + (*w1 as i8 as i32) * x1
-                    + (*w2 as i32 - 128) * x2
-                    + (*w3 as i8 as i32) * x3;
-                a1 += (*v0 as i32 - 128) * x0
-                    + (*v1 as i8 as i32) * x1
-                    + (*v2 as i32 - 128) * x2
-                    + (*v3 as i8 as i32) * x3;
+                let w = |b: &u8| *b as i8 as i32;
+                a0 += w(w0) * x0 + w(w1) * x1 + w(w2) * x2 + w(w3) * x3;
+                a1 += w(v0) * x0 + w(v1) * x1 + w(v2) * x2 + w(v3) * x3;
             }
         }
         let mut sums = [a0, a1].into_iter();
@@ -151,7 +126,7 @@ mod tests {
                 } else {
                     0
                 };
-                b[packed_index(j, i, cp)] = encode(v, i);
+                b[packed_index(j, i, cp)] = v as u8;
             }
         }
         b
@@ -173,9 +148,13 @@ mod tests {
                 })
                 .collect();
             let (rp, cp) = padded(rows, cols);
-            let mut x = std::vec![0i8; cp];
+            let mut x = std::vec![0i16; cp];
             for v in x.iter_mut().take(cols) {
-                *v = if extreme { -127 } else { rng.weight() };
+                *v = if extreme {
+                    -32767
+                } else {
+                    ((rng.next() % 65535) as i32 - 32767) as i16
+                };
             }
             let mut out = std::vec![i32::MIN; rp];
             dot_rows(&pack(&w, rows, cols), &x, &mut out);
@@ -190,17 +169,6 @@ mod tests {
                 assert_eq!(i64::from(*o), reference, "case {case} row {j}");
             }
         }
-    }
-
-    #[test]
-    fn encode_decode_round_trip_every_weight_and_parity() {
-        for w in -127i8..=127 {
-            for i in 0..4 {
-                assert_eq!(decode(encode(w, i), i), w);
-            }
-        }
-        assert_eq!(encode(0, 0), 128);
-        assert_eq!(encode(-1, 1), 0xff);
     }
 
     /// x·m·2^(shift−31) with TFLite's two roundings, modelled in i128 from their definitions:

@@ -1,15 +1,20 @@
 //! The int8 actor: file format `VEERQACT` version 1 and integer-only inference.
 //!
-//! ## Arithmetic (TFLite / CMSIS-NN int8 fully-connected rules)
-//! - Input: feature i is quantized with its own scale sᵢ: qᵢ = clamp(round(xᵢ / sᵢ), −127, 127)
-//!   (round half away from zero, zero point 0). The per-feature scales are folded into the first
-//!   layer's weights by the quantizer, so the first layer sees one integer vector.
+//! Weights are int8; activations are int16 codes (TFLite's "16×8" mode), because the trained
+//! actors are high-gain (pre-tanh values of ±25 are common) and int8 activations moved their
+//! actions by 0.02 on average, four times the accuracy budget (docs/quantization.md).
+//!
+//! ## Arithmetic (TFLite / CMSIS-NN fully-connected rules)
+//! - Input: feature i is quantized with its own scale sᵢ:
+//!   qᵢ = clamp(round(xᵢ / sᵢ), −32767, 32767) (round half away from zero, zero point 0). The
+//!   quantizer folds the per-feature scales into the first layer's weights, and likewise each
+//!   hidden unit's scale into the next layer's, so every layer sees one integer vector.
 //! - Weights: symmetric int8 in [−127, 127], one scale per output channel (row).
-//! - Hidden layer l: acc_j = b_j + Σᵢ w_jiᵢ·xᵢ (i32, exact), then
-//!   y_j = clamp(z + `multiply_by_quantized_multiplier`(acc_j, M_j, shift_j), −127, 127) with the
-//!   zero point z = [`HIDDEN_ZERO_POINT`] = −127: real 0 is the lowest code, so the clamp *is* the
-//!   ReLU and all 255 codes cover [0, max]. The input zero point's term −z·Σᵢ w_ji is folded into
-//!   the stored bias b_j, so the kernel multiplies raw codes.
+//! - Hidden layer l: acc_j = b_j + Σᵢ w_ji·xᵢ (i32, exact), then
+//!   y_j = clamp(z + `multiply_by_quantized_multiplier`(acc_j, M_j, shift_j), −32767, 32767) with
+//!   the zero point z = [`HIDDEN_ZERO_POINT`] = −32767: real 0 is the lowest code, so the clamp
+//!   *is* the ReLU and all 65535 codes cover [0, max]. The input zero point's term −z·Σᵢ w_ji is
+//!   folded into the stored bias b_j, so the kernel multiplies raw codes.
 //! - Output layer: a_j = tanh(acc_j · s_j) in f32, with s_j = s_in·s_w,j stored per channel.
 //!
 //! Everything from the quantized input to the output layer's accumulator is integer arithmetic,
@@ -32,7 +37,7 @@
 //!
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
-use super::kernel::{self, encode, packed_index, padded};
+use super::kernel::{self, packed_index, padded};
 use super::weights::{MAX_LAYERS, MAX_WIDTH, NAME_LEN};
 use super::Policy;
 use crate::error::Error;
@@ -42,10 +47,10 @@ use crate::state::Action;
 pub const MAGIC: [u8; 8] = *b"VEERQACT";
 /// Format version this build reads and writes.
 pub const VERSION: u16 = 1;
-/// Zero point of every hidden activation (real 0 ↔ code −127).
-pub const HIDDEN_ZERO_POINT: i32 = -127;
-/// Activation codes lie in [−`ACT_MAX`, `ACT_MAX`].
-pub const ACT_MAX: i32 = 127;
+/// Zero point of every hidden activation (real 0 ↔ code −32767).
+pub const HIDDEN_ZERO_POINT: i32 = -ACT_MAX;
+/// Activation codes (i16) lie in [−`ACT_MAX`, `ACT_MAX`].
+pub const ACT_MAX: i32 = 32767;
 /// Header length.
 pub const HEADER_LEN: usize = 40;
 /// Rows per block of accumulators on the stack (keeps scratch small; any even number works).
@@ -102,7 +107,7 @@ impl<'a> QuantizedLayer<'a> {
     pub fn weight(&self, j: usize, i: usize) -> i8 {
         let (_, cp) = padded(self.rows, self.cols);
         let b = self.packed.get(packed_index(j, i, cp)).copied();
-        b.map_or(0, |b| kernel::decode(b, i))
+        b.map_or(0, |b| b as i8)
     }
     /// Bias b_j (with the input zero point's term folded in).
     pub fn bias(&self, j: usize) -> i32 {
@@ -394,7 +399,7 @@ pub fn write(
                     } else {
                         0
                     };
-                    *b = encode(w, i);
+                    *b = w as u8;
                 }
                 put(&tile);
             }
@@ -423,8 +428,8 @@ pub fn write(
 
 /// The int8 actor over a parsed `VEERQACT` file.
 ///
-/// Stack use of [`forward`](QuantizedActor::forward): two activation buffers of
-/// [`MAX_WIDTH`] bytes and 16 accumulators, about 0.6 KiB with its frame.
+/// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers of
+/// [`MAX_WIDTH`] and 16 accumulators, about 1.1 KiB with its frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
@@ -443,8 +448,8 @@ impl<'a> QuantizedActor<'a> {
         &self.weights
     }
 
-    /// The quantized input codes of `obs` (length n₀, finite): clamp(round(xᵢ / sᵢ), ±127).
-    pub fn quantize_input(&self, obs: &[f32], codes: &mut [i8]) -> Result<(), Error> {
+    /// The quantized input codes of `obs` (length n₀, finite): clamp(round(xᵢ / sᵢ), ±32767).
+    pub fn quantize_input(&self, obs: &[f32], codes: &mut [i16]) -> Result<(), Error> {
         let n = self.weights.input_len();
         if obs.len() != n {
             return Err(Error::WrongInputLen {
@@ -457,15 +462,15 @@ impl<'a> QuantizedActor<'a> {
         }
         for (i, (c, x)) in codes.iter_mut().zip(obs).enumerate() {
             let q = libm::roundf(x / self.weights.input_scale(i));
-            *c = q.clamp(-(ACT_MAX as f32), ACT_MAX as f32) as i8;
+            *c = q.clamp(-(ACT_MAX as f32), ACT_MAX as f32) as i16;
         }
         Ok(())
     }
 
     /// The network output (after tanh) for `obs`, written into `out` (length 2).
     pub fn forward(&self, obs: &[f32], out: &mut [f32]) -> Result<(), Error> {
-        let mut a = [0i8; MAX_WIDTH];
-        let mut b = [0i8; MAX_WIDTH];
+        let mut a = [0i16; MAX_WIDTH];
+        let mut b = [0i16; MAX_WIDTH];
         self.quantize_input(obs, &mut a)?;
         for l in 0..self.weights.layers() {
             let layer = self.weights.layer(l).ok_or(Error::BadShape)?;
@@ -489,7 +494,7 @@ impl<'a> QuantizedActor<'a> {
                                 .saturating_add(HIDDEN_ZERO_POINT)
                                 .clamp(-ACT_MAX, ACT_MAX);
                             if let Some(dst) = b.get_mut(j) {
-                                *dst = if j < layer.rows { y as i8 } else { 0 };
+                                *dst = if j < layer.rows { y as i16 } else { 0 };
                             }
                         }
                         Requant::Output { scale } => {
@@ -583,7 +588,7 @@ mod tests {
                     (0..rows)
                         .map(|_| {
                             let m = (1 << 30) + (rng.next() % (1 << 30)) as i32;
-                            (m, -((8 + rng.next() % 10) as i32))
+                            (m, -((6 + rng.next() % 8) as i32))
                         })
                         .collect(),
                 );
@@ -612,7 +617,7 @@ mod tests {
         let mut x: Vec<i64> = obs
             .iter()
             .zip(&net.input_scales)
-            .map(|(v, s)| libm::roundf(v / s).clamp(-127.0, 127.0) as i64)
+            .map(|(v, s)| libm::roundf(v / s).clamp(-32767.0, 32767.0) as i64)
             .collect();
         let n = net.weights.len();
         let mut out = [0.0; 2];
@@ -636,7 +641,7 @@ mod tests {
                         let d = 1i128 << (-s);
                         let q = (high.abs() + d / 2) / d;
                         let q = if high < 0 { -q } else { q };
-                        (q as i64 - 127).clamp(-127, 127)
+                        (q as i64 - 32767).clamp(-32767, 32767)
                     })
                     .collect();
             } else {
@@ -660,7 +665,7 @@ mod tests {
             let actor = QuantizedActor::from_bytes(&net.bytes).unwrap();
             let mut rng = Lcg(seed + 100);
             for _ in 0..200 {
-                let obs: Vec<f32> = (0..widths[0]).map(|_| 3.0 * rng.unit()).collect();
+                let obs: Vec<f32> = (0..widths[0]).map(|_| 30.0 * rng.unit()).collect();
                 let mut out = [0.0; 2];
                 actor.forward(&obs, &mut out).unwrap();
                 let want = reference_forward(&net, &obs);
