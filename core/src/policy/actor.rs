@@ -2,7 +2,7 @@
 //!
 //! Inference reads the weights straight from the file's bytes (unaligned little-endian loads),
 //! with two scratch vectors of [`MAX_WIDTH`] f32 on the stack; nothing is copied or allocated.
-//! Each output is b_j + Σᵢ W_ji xᵢ summed in increasing i, the order the trainer uses.
+//! Each output is b_j + Σᵢ W_ji xᵢ in eight interleaved partial sums (see `dot`).
 
 use super::weights::{Weights, MAX_WIDTH};
 use super::Policy;
@@ -21,6 +21,27 @@ fn f32_le(b: &[u8]) -> f32 {
         [a, b, c, d, ..] => f32::from_le_bytes([*a, *b, *c, *d]),
         _ => 0.0,
     }
+}
+
+/// Σᵢ wᵢxᵢ for little-endian f32 weight bytes `w`: eight interleaved partial sums (lane k takes
+/// i ≡ k mod 8) added pairwise at the end, so the compiler can keep them in one SIMD register.
+/// The order differs from a plain left-to-right sum by rounding only (the trainer's forward is
+/// matched to 1e-6, not bit for bit).
+fn dot(w: &[u8], x: &[f32]) -> f32 {
+    let (words, _) = w.as_chunks::<4>();
+    let mut lanes = [0.0f32; 8];
+    let mut wc = words.chunks_exact(8);
+    let mut xc = x.chunks_exact(8);
+    for (wq, xq) in (&mut wc).zip(&mut xc) {
+        for ((s, wi), xi) in lanes.iter_mut().zip(wq).zip(xq) {
+            *s += f32::from_le_bytes(*wi) * xi;
+        }
+    }
+    for ((s, wi), xi) in lanes.iter_mut().zip(wc.remainder()).zip(xc.remainder()) {
+        *s += f32::from_le_bytes(*wi) * xi;
+    }
+    let [a, b, c, d, e, f, g, h] = lanes;
+    ((a + e) + (b + f)) + ((c + g) + (d + h))
 }
 
 impl<'a> Actor<'a> {
@@ -71,10 +92,7 @@ impl<'a> Actor<'a> {
                 .zip(w.chunks_exact(4 * n))
                 .zip(bias.chunks_exact(4))
             {
-                let mut acc = f32_le(b_j);
-                for (xi, wi) in x.iter().zip(row.chunks_exact(4)) {
-                    acc += f32_le(wi) * xi;
-                }
+                let acc = f32_le(b_j) + dot(row, x);
                 *y = if l == last {
                     libm::tanhf(acc)
                 } else {

@@ -38,20 +38,22 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     portable_dot_rows(packed, x, out);
 }
 
-/// The portable kernel: both rows of each tile against the same 4 inputs, summed in i32.
+/// The portable kernel: a tile's 8 weights (both rows) times the chunk's 4 inputs twice, in 8
+/// i32 lanes (lanes 0–3 row 2p, 4–7 row 2p+1), so the compiler can vectorise it; exact.
 fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
+    let (inputs, _) = x.as_chunks::<4>();
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
-        let (mut a0, mut a1) = (0i32, 0i32);
-        for (tile, xs) in pair.chunks_exact(8).zip(x.chunks_exact(4)) {
-            if let ([w0, w1, w2, w3, v0, v1, v2, v3], [x0, x1, x2, x3]) = (tile, xs) {
-                let (x0, x1, x2, x3) = (*x0 as i32, *x1 as i32, *x2 as i32, *x3 as i32);
-                let w = |b: &u8| *b as i8 as i32;
-                a0 += w(w0) * x0 + w(w1) * x1 + w(w2) * x2 + w(w3) * x3;
-                a1 += w(v0) * x0 + w(v1) * x1 + w(v2) * x2 + w(v3) * x3;
+        let (tiles, _) = pair.as_chunks::<8>();
+        let mut lanes = [0i32; 8];
+        for (t, [x0, x1, x2, x3]) in tiles.iter().zip(inputs) {
+            let xx = [*x0, *x1, *x2, *x3, *x0, *x1, *x2, *x3];
+            for ((s, w), xi) in lanes.iter_mut().zip(t).zip(xx) {
+                *s += i32::from(*w as i8) * i32::from(xi);
             }
         }
-        let mut sums = [a0, a1].into_iter();
+        let [a, b, c, d, e, f, g, h] = lanes;
+        let mut sums = [a + b + c + d, e + f + g + h].into_iter();
         for o in acc.iter_mut() {
             *o = sums.next().unwrap_or(0);
         }

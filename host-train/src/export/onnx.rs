@@ -315,21 +315,50 @@ fn transpose(w: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     t
 }
 
+/// An ONNX actor loaded and optimised by tract for a fixed batch size: the cross-check and the
+/// benchmark baseline of veer-core's inference.
+pub struct TractActor {
+    plan: std::sync::Arc<tract_onnx::prelude::TypedSimplePlan>,
+    n_in: usize,
+    batch: usize,
+}
+
+impl TractActor {
+    /// Loads `bytes` for batches of `batch` observations of `n_in` values.
+    pub fn new(bytes: &[u8], n_in: usize, batch: usize) -> Result<Self> {
+        use tract_onnx::prelude::*;
+        ensure!(n_in > 0 && batch > 0, "empty input shape");
+        let plan = tract_onnx::onnx()
+            .model_for_read(&mut &bytes[..])?
+            .with_input_fact(0, f32::fact([batch, n_in]).into())?
+            .into_optimized()?
+            .into_runnable()?;
+        Ok(TractActor { plan, n_in, batch })
+    }
+
+    /// The outputs for `obs` (row-major, `batch × n_in` values).
+    pub fn run(&self, obs: &[f32]) -> Result<Vec<f32>> {
+        use tract_onnx::prelude::*;
+        ensure!(
+            obs.len() == self.batch * self.n_in,
+            "{} values given, the plan takes {} × {}",
+            obs.len(),
+            self.batch,
+            self.n_in
+        );
+        let input: Tensor =
+            tract_ndarray::Array2::from_shape_vec((self.batch, self.n_in), obs.to_vec())?.into();
+        let out = self.plan.run(tvec!(input.into()))?;
+        let view = out[0].to_plain_array_view::<f32>()?;
+        Ok(view.iter().copied().collect())
+    }
+}
+
 /// Runs an ONNX actor with tract on a batch of observations (row-major, `n₀` values each).
 pub fn run_tract(bytes: &[u8], n_in: usize, obs: &[f32]) -> Result<Vec<f32>> {
-    use tract_onnx::prelude::*;
     ensure!(
         n_in > 0 && obs.len() % n_in == 0,
         "observations are not a whole number of rows of {n_in}"
     );
-    let batch = obs.len() / n_in;
-    let plan = tract_onnx::onnx()
-        .model_for_read(&mut &bytes[..])?
-        .with_input_fact(0, f32::fact([batch, n_in]).into())?
-        .into_optimized()?
-        .into_runnable()?;
-    let input: Tensor = tract_ndarray::Array2::from_shape_vec((batch, n_in), obs.to_vec())?.into();
-    let out = plan.run(tvec!(input.into()))?;
-    let view = out[0].to_plain_array_view::<f32>()?;
-    Ok(view.iter().copied().collect())
+    TractActor::new(bytes, n_in, obs.len() / n_in)?.run(obs)
 }
