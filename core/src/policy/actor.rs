@@ -28,17 +28,21 @@ fn f32_le(b: &[u8]) -> f32 {
 /// The order differs from a plain left-to-right sum by rounding only (the trainer's forward is
 /// matched to 1e-6, not bit for bit).
 fn dot(w: &[u8], x: &[f32]) -> f32 {
-    let (words, _) = w.as_chunks::<4>();
+    let word = |b: &[u8]| f32::from_le_bytes(b.try_into().unwrap_or([0; 4]));
     let mut lanes = [0.0f32; 8];
-    let mut wc = words.chunks_exact(8);
+    let mut wc = w.chunks_exact(32);
     let mut xc = x.chunks_exact(8);
     for (wq, xq) in (&mut wc).zip(&mut xc) {
-        for ((s, wi), xi) in lanes.iter_mut().zip(wq).zip(xq) {
-            *s += f32::from_le_bytes(*wi) * xi;
+        for ((s, wi), xi) in lanes.iter_mut().zip(wq.chunks_exact(4)).zip(xq) {
+            *s += word(wi) * xi;
         }
     }
-    for ((s, wi), xi) in lanes.iter_mut().zip(wc.remainder()).zip(xc.remainder()) {
-        *s += f32::from_le_bytes(*wi) * xi;
+    for ((s, wi), xi) in lanes
+        .iter_mut()
+        .zip(wc.remainder().chunks_exact(4))
+        .zip(xc.remainder())
+    {
+        *s += word(wi) * xi;
     }
     let [a, b, c, d, e, f, g, h] = lanes;
     ((a + e) + (b + f)) + ((c + g) + (d + h))

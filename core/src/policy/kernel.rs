@@ -42,12 +42,11 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
 /// i32 lanes (lanes 0–3 row 2p, 4–7 row 2p+1), so the compiler can vectorise it; exact.
 fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
-    let (inputs, _) = x.as_chunks::<4>();
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
-        let (tiles, _) = pair.as_chunks::<8>();
         let mut lanes = [0i32; 8];
-        for (t, [x0, x1, x2, x3]) in tiles.iter().zip(inputs) {
-            let xx = [*x0, *x1, *x2, *x3, *x0, *x1, *x2, *x3];
+        for (t, xs) in pair.chunks_exact(8).zip(x.chunks_exact(4)) {
+            let [x0, x1, x2, x3]: [i16; 4] = xs.try_into().unwrap_or([0; 4]);
+            let xx = [x0, x1, x2, x3, x0, x1, x2, x3];
             for ((s, w), xi) in lanes.iter_mut().zip(t).zip(xx) {
                 *s += i32::from(*w as i8) * i32::from(xi);
             }
