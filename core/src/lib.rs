@@ -24,7 +24,7 @@
 //! - Deterministic: no randomness and no global state; the same inputs give the same bits (for a
 //!   fixed math backend, see [`math`]).
 #![no_std]
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),

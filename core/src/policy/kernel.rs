@@ -21,6 +21,8 @@
 //! i16, and with at most [`MAX_WIDTH`](super::weights::MAX_WIDTH) columns |Σ wx| < 2²³: every
 //! intermediate fits an i32.
 
+use super::weights::MAX_WIDTH;
+
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
     (rows.div_ceil(2) * 2, cols.div_ceil(4) * 4)
@@ -55,11 +57,82 @@ pub const fn decode(b: u8, i: usize) -> i8 {
 /// `out.len()` padded rows (even); `x` holds activations in [−127, 127]. Shorter slices are read
 /// as far as they go: this never panics, but the caller's shapes decide the result.
 pub fn dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+    #[cfg(veer_dsp)]
+    if x.len() <= MAX_WIDTH {
+        let mut p = Prepared::new();
+        p.set(x);
+        p.dot_rows(packed, out);
+        return;
+    }
     portable_dot_rows(packed, x, out);
 }
 
-/// The portable kernel: decodes each tile and sums in i32.
-fn portable_dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
+/// An input vector prepared once for several [`Prepared::dot_rows`] calls (blocks of rows of
+/// one layer); [`set`](Prepared::set) it in place for each layer (no copies of the buffers).
+/// On a DSP target (`cfg(veer_dsp)`: `thumbv7em-*`) it holds the packed operands of the `dsp`
+/// module's kernel (0.5 KiB); elsewhere a copy of the input (0.25 KiB).
+pub struct Prepared {
+    #[cfg(not(veer_dsp))]
+    x: [i8; MAX_WIDTH],
+    #[cfg(not(veer_dsp))]
+    len: usize,
+    #[cfg(veer_dsp)]
+    dsp: super::dsp::Prepared,
+}
+
+impl Default for Prepared {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Prepared {
+    /// An empty input (every `dot_rows` sees zero columns until [`set`](Self::set)).
+    pub const fn new() -> Self {
+        Prepared {
+            #[cfg(not(veer_dsp))]
+            x: [0; MAX_WIDTH],
+            #[cfg(not(veer_dsp))]
+            len: 0,
+            #[cfg(veer_dsp)]
+            dsp: super::dsp::Prepared::new(),
+        }
+    }
+
+    /// Prepares activations `x` (see [`dot_rows`]; at most [`MAX_WIDTH`], longer is cut).
+    pub fn set(&mut self, x: &[i8]) {
+        #[cfg(not(veer_dsp))]
+        {
+            let n = x.len().min(MAX_WIDTH);
+            for (d, s) in self.x.iter_mut().zip(x) {
+                *d = *s;
+            }
+            self.len = n;
+        }
+        #[cfg(veer_dsp)]
+        self.dsp.set(x);
+    }
+
+    /// [`dot_rows`] of the prepared input: out_j = Σᵢ w_ji·xᵢ, exactly. On a DSP target the
+    /// SMLAD kernel runs when its conditions hold (4-byte aligned weights, whole row pairs, even
+    /// `out.len()`), the portable kernel otherwise; both give the same integers.
+    pub fn dot_rows(&self, packed: &[u8], out: &mut [i32]) {
+        #[cfg(veer_dsp)]
+        {
+            if !self.dsp.dot_rows(packed, out) {
+                let mut x = [0i8; MAX_WIDTH];
+                let n = self.dsp.input(&mut x);
+                portable_dot_rows(packed, x.get(..n).unwrap_or(&[]), out);
+            }
+        }
+        #[cfg(not(veer_dsp))]
+        portable_dot_rows(packed, self.x.get(..self.len).unwrap_or(&[]), out);
+    }
+}
+
+/// The portable kernel: decodes each tile and sums in i32. Same contract as [`dot_rows`]; the
+/// reference the DSP kernel is tested against on the target.
+pub fn portable_dot_rows(packed: &[u8], x: &[i8], out: &mut [i32]) {
     let tile_row = 2 * x.len();
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
         let (mut a0, mut a1) = (0i32, 0i32);

@@ -7,11 +7,15 @@
 //! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
 //!   from the quantized input to the output layer's accumulators.
 //! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization.
+//! - `dsp` (only on `thumbv7em-*`, `cfg(veer_dsp)`): the Cortex-M4 SMLAD kernel behind
+//!   [`kernel::dot_rows`], in inline assembly: the only `unsafe` code of veer-core.
 //!
 //! Every policy implements [`Policy`], the one call a [`Controller`](crate::controller::Controller)
 //! makes each control period.
 
 pub mod actor;
+#[cfg(veer_dsp)]
+pub mod dsp;
 pub mod kernel;
 pub mod quantized;
 pub mod weights;

@@ -428,14 +428,45 @@ pub fn write(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
+    /// Per hidden layer: every shift in −31 ..= −1 and every |bias| ≤ 2²⁹, so
+    /// [`requantize_fast`] applies (checked once here, not per row).
+    fast: [bool; MAX_LAYERS],
+}
+
+/// [`kernel::multiply_by_quantized_multiplier`]`(a, m, −e)` in one rounding high multiply and
+/// one rounding shift, for |a| < 2³⁰, m ≥ 0 and 1 ≤ e ≤ 31 (the hidden layers of every real
+/// file; [`QuantizedActor`] checks the conditions per layer).
+///
+/// Why it is the same integer: with q = SRDHM(a, m) = ⌊(a·m + 2³⁰)/2³¹⌋ (TFLite's nudges give
+/// exactly this floor for both signs), the ties-away-from-zero shift is
+/// ⌊(q + 2^(e−1) − [q < 0])/2^e⌋, and nested floors fold: the result is
+/// ⌊(v + 2^(e−1))/2^e⌋ with v = ⌊(2a·m + 2³¹)/2³²⌋ − [a < 0] (on the M4 one `SMMULR` and an
+/// add with `ASR #31`). [a < 0] may stand for [q < 0]: they differ only when q = 0, where both
+/// give 0.
+#[inline(always)]
+pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
+    let v = (((i64::from(a) * 2 * i64::from(m)) + (1 << 31)) >> 32) as i32 + (a >> 31);
+    let e = e & 31;
+    (v + ((1u32 << e) >> 1) as i32) >> e
 }
 
 impl<'a> QuantizedActor<'a> {
     /// An actor from the bytes of a `VEERQACT` file.
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, Error> {
-        Ok(QuantizedActor {
-            weights: QuantizedWeights::parse(bytes)?,
-        })
+        let weights = QuantizedWeights::parse(bytes)?;
+        let mut fast = [false; MAX_LAYERS];
+        for (l, f) in fast.iter_mut().enumerate() {
+            if let Some(layer) = weights.layer(l) {
+                if let Requant::Hidden { shift, .. } = layer.requant {
+                    let rows = padded(layer.rows, layer.cols).0;
+                    *f = (0..rows).all(|j| {
+                        let s = i32::from_le_bytes(word(shift, j));
+                        (-31..=-1).contains(&s) && layer.bias(j).unsigned_abs() <= 1 << 29
+                    });
+                }
+            }
+        }
+        Ok(QuantizedActor { weights, fast })
     }
 
     /// The parsed file.
@@ -467,35 +498,65 @@ impl<'a> QuantizedActor<'a> {
         let mut a = [0i8; MAX_WIDTH];
         let mut b = [0i8; MAX_WIDTH];
         self.quantize_input(obs, &mut a)?;
+        let mut x = kernel::Prepared::new();
         for l in 0..self.weights.layers() {
             let layer = self.weights.layer(l).ok_or(Error::BadShape)?;
             let (rp, cp) = padded(layer.rows, layer.cols);
-            let x = a.get(..cp).ok_or(Error::BadShape)?;
+            x.set(a.get(..cp).ok_or(Error::BadShape)?);
             let tile_row = 2 * cp;
             let mut j0 = 0;
             for packed in layer.packed.chunks(BLOCK_ROWS / 2 * tile_row) {
                 let n = packed.len() / cp;
                 let mut acc = [0i32; BLOCK_ROWS];
                 let acc = acc.get_mut(..n).ok_or(Error::BadShape)?;
-                kernel::dot_rows(packed, x, acc);
-                for (k, s) in acc.iter().enumerate() {
-                    let j = j0 + k;
-                    let s = s.saturating_add(layer.bias(j));
-                    match layer.requant {
-                        Requant::Hidden { multiplier, shift } => {
-                            let m = i32::from_le_bytes(word(multiplier, j));
-                            let sh = i32::from_le_bytes(word(shift, j));
-                            let y = kernel::multiply_by_quantized_multiplier(s, m, sh)
-                                .saturating_add(HIDDEN_ZERO_POINT)
+                x.dot_rows(packed, acc);
+                let fast = self.fast.get(l).copied().unwrap_or(false);
+                match layer.requant {
+                    Requant::Hidden { multiplier, shift } if fast => {
+                        // |Σ wx| < 2²³ and |bias| ≤ 2²⁹: |a| < 2³⁰, no saturation.
+                        let rows = layer.rows.saturating_sub(j0);
+                        let words = |b: &'a [u8]| b.get(4 * j0..).unwrap_or(&[]).chunks_exact(4);
+                        let dst = b.get_mut(j0..j0 + n).unwrap_or(&mut []);
+                        for (k, ((((d, s), bias), m), sh)) in dst
+                            .iter_mut()
+                            .zip(acc.iter())
+                            .zip(words(layer.bias))
+                            .zip(words(multiplier))
+                            .zip(words(shift))
+                            .enumerate()
+                        {
+                            let le = |w: &[u8]| match w {
+                                &[a, b, c, d] => i32::from_le_bytes([a, b, c, d]),
+                                _ => 0,
+                            };
+                            let a = s.wrapping_add(le(bias));
+                            let e = le(sh).unsigned_abs();
+                            let y = (requantize_fast(a, le(m), e) + HIDDEN_ZERO_POINT)
                                 .clamp(-ACT_MAX, ACT_MAX);
-                            if let Some(dst) = b.get_mut(j) {
-                                *dst = if j < layer.rows { y as i8 } else { 0 };
-                            }
+                            *d = if k < rows { y as i8 } else { 0 };
                         }
-                        Requant::Output { scale } => {
-                            if let Some(o) = out.get_mut(j) {
-                                let s_j = f32::from_le_bytes(word(scale, j));
-                                *o = libm::tanhf(s as f32 * s_j);
+                    }
+                    _ => {
+                        for (k, s) in acc.iter().enumerate() {
+                            let j = j0 + k;
+                            let s = s.saturating_add(layer.bias(j));
+                            match layer.requant {
+                                Requant::Hidden { multiplier, shift } => {
+                                    let m = i32::from_le_bytes(word(multiplier, j));
+                                    let sh = i32::from_le_bytes(word(shift, j));
+                                    let y = kernel::multiply_by_quantized_multiplier(s, m, sh)
+                                        .saturating_add(HIDDEN_ZERO_POINT)
+                                        .clamp(-ACT_MAX, ACT_MAX);
+                                    if let Some(dst) = b.get_mut(j) {
+                                        *dst = if j < layer.rows { y as i8 } else { 0 };
+                                    }
+                                }
+                                Requant::Output { scale } => {
+                                    if let Some(o) = out.get_mut(j) {
+                                        let s_j = f32::from_le_bytes(word(scale, j));
+                                        *o = libm::tanhf(s as f32 * s_j);
+                                    }
+                                }
                             }
                         }
                     }
@@ -666,6 +727,38 @@ mod tests {
                 let want = reference_forward(&net, &obs);
                 assert_eq!(out.map(f32::to_bits), want.map(f32::to_bits), "{widths:?}");
             }
+        }
+    }
+
+    #[test]
+    fn fast_requantization_equals_tflite_on_its_domain() {
+        let mut rng = Lcg(21);
+        let check = |a: i32, m: i32, e: u32| {
+            assert_eq!(
+                requantize_fast(a, m, e),
+                kernel::multiply_by_quantized_multiplier(a, m, -(e as i32)),
+                "a {a} m {m} e {e}"
+            );
+        };
+        let lim = (1 << 30) - 1;
+        for e in 1..=31u32 {
+            for m in [0, 1 << 30, (1 << 30) + 1, i32::MAX, i32::MAX - 1, 3 << 29] {
+                for a in [0, 1, -1, 2, -2, 3, -3, lim, -lim, 1 << 20, -(1 << 20)] {
+                    check(a, m, e);
+                }
+            }
+        }
+        for _ in 0..200_000 {
+            let a = ((rng.next() << 1) as i32) >> (2 + rng.next() % 28);
+            let m = if rng.next() % 50 == 0 {
+                0
+            } else {
+                (1 << 30) + (rng.next() % (1 << 30)) as i32
+            };
+            let e = 1 + rng.next() % 31;
+            // Ties of the shift: a multiple of 2^(e−1) after the high multiply, often.
+            check(a, m, e);
+            check(a & !((1 << (e - 1)) - 1), 1 << 30, e);
         }
     }
 
