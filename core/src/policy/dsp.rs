@@ -140,6 +140,18 @@ fn smuad(a: u32, b: u32) -> i32 {
     r
 }
 
+/// `SMMULR`: ⌊(a·b + 2³¹)/2³²⌋, the rounded high word of the signed product.
+#[inline(always)]
+pub fn smmulr(a: i32, b: i32) -> i32 {
+    let r: i32;
+    // SAFETY: register-only instruction, no memory, no stack, no flags.
+    unsafe {
+        asm!("smmulr {r}, {a}, {b}", r = lateout(reg) r, a = in(reg) a, b = in(reg) b,
+             options(pure, nomem, nostack, preserves_flags));
+    }
+    r
+}
+
 /// An input vector prepared for the SMLAD kernel: (P, Q) per chunk and −32768·E.
 pub struct Prepared {
     /// P₀, Q₀, P₁, Q₁, … (one pair of words per 4-column chunk).
@@ -261,13 +273,24 @@ impl Prepared {
             asm!(
                 "push {{r6, r7}}",
                 "mov r6, r1",
-                // Targets: label 3 − gbytes (chain entry) and label 4 (one-chunk block), Thumb bit set.
-                "adr.w r4, 3f",
-                "sub r4, r4, r5",
-                "orr r4, r4, #1",
-                "str r4, [r6, #16]",
-                "adr.w r5, 4f",
-                "orr r5, r5, #1",
+                // Targets, Thumb bit set: label 3 − gbytes (chain entry), label 4 (one-chunk block).
+                // Label addresses from the exact PC (`mov rX, pc` reads its own address + 4) and
+                // label differences fixed by the assembler. Not ADR: its offset is relative to
+                // Align(PC, 4), which moves by 2 when the linker places this function at 2 mod 4.
+                "mov r4, pc",
+                "b.w 9f",
+                "6:",
+                ".hword 3f - 6b",
+                ".hword 4f - 6b",
+                "9:",
+                "ldrh r8, [r4, #2]",
+                "ldrh r9, [r4, #4]",
+                "add r4, r4, #3",
+                "add r8, r8, r4",
+                "sub r8, r8, r5",
+                "add r5, r9, r4",
+                "str r8, [r6, #16]",
+                "mov r4, r8",
                 "cmp r2, #0",
                 "it ne",
                 "movne r4, r5",

@@ -445,7 +445,11 @@ pub struct QuantizedActor<'a> {
 /// give 0.
 #[inline(always)]
 pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
-    let v = (((i64::from(a) * 2 * i64::from(m)) + (1 << 31)) >> 32) as i32 + (a >> 31);
+    #[cfg(veer_dsp)]
+    let high = super::dsp::smmulr(a.wrapping_mul(2), m);
+    #[cfg(not(veer_dsp))]
+    let high = (((i64::from(a) * 2 * i64::from(m)) + (1 << 31)) >> 32) as i32;
+    let v = high + (a >> 31);
     let e = e & 31;
     (v + ((1u32 << e) >> 1) as i32) >> e
 }
