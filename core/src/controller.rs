@@ -8,10 +8,10 @@
 //! [`Controller::new`]); no allocation; every bad measurement (NaN, infinite, absurdly large) is
 //! an [`Error`], never a panic and never a command.
 //!
-//! Worst-case stack of one `command` call (thumbv7em, release), measured with the firmware's
-//! stack painting: see `firmware-sim/README.md`. The dominant part is the policy's scratch: the
-//! int8 actor's two 256-byte activation buffers and 64 bytes of accumulators, or the f32 actor's
-//! two 1 KiB vectors.
+//! Stack: the policy's scratch dominates. Painted high-water marks on the Cortex-M4F
+//! (thumbv7em, release; `firmware-sim/firmware/README.md`): 1,468 bytes for an int8 forward (two
+//! 512-byte i16 activation buffers, 64 bytes of accumulators), 2,292 bytes for an f32 forward
+//! (two 1 KiB vectors); building the observation adds its 84-byte vector and a few frames.
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
