@@ -44,6 +44,17 @@ fn policy(c: &mut Criterion) {
             y
         })
     });
+    // The int8 kernel alone on the 128 × 128 layer.
+    if let Some(layer) = q.weights().layer(1) {
+        let x = [1234i16; 128];
+        let mut acc = [0i32; 128];
+        g.bench_function("int8-kernel-128x128", |b| {
+            b.iter(|| {
+                veer_core::policy::kernel::dot_rows(layer.packed(), black_box(&x), &mut acc);
+                acc[0]
+            })
+        });
+    }
     g.bench_function("tract-onnx", |b| {
         b.iter(|| {
             k = (k + 1) % obs.len();

@@ -19,6 +19,8 @@
 //! [`MAX_WIDTH`](super::weights::MAX_WIDTH) = 256 columns |Σ wx| ≤ 256·127·32767 < 2³⁰, so every
 //! partial sum fits an i32.
 
+use super::weights::MAX_WIDTH;
+
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
     (rows.div_ceil(2) * 2, cols.div_ceil(4) * 4)
@@ -38,23 +40,33 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     portable_dot_rows(packed, x, out);
 }
 
-/// The portable kernel: a tile's 8 weights (both rows) times the chunk's 4 inputs twice, in 8
-/// i32 lanes (lanes 0–3 row 2p, 4–7 row 2p+1), so the compiler can vectorise it; exact.
+/// The portable kernel: each row pair's weights are first gathered into two contiguous i16 rows,
+/// then each row is one plain i16 × i16 → i32 dot product, the shape compilers turn into
+/// multiply-add-pairs SIMD (SSE2's `pmaddwd`); exact.
 fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
+    let mut rows = [[0i16; MAX_WIDTH]; 2];
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
-        let mut lanes = [0i32; 8];
-        for (t, xs) in pair.chunks_exact(8).zip(x.chunks_exact(4)) {
-            let [x0, x1, x2, x3]: [i16; 4] = xs.try_into().unwrap_or([0; 4]);
-            let xx = [x0, x1, x2, x3, x0, x1, x2, x3];
-            for ((s, w), xi) in lanes.iter_mut().zip(t).zip(xx) {
-                *s += i32::from(*w as i8) * i32::from(xi);
+        let [r0, r1] = &mut rows;
+        for ((t, a), b) in pair
+            .chunks_exact(8)
+            .zip(r0.chunks_exact_mut(4))
+            .zip(r1.chunks_exact_mut(4))
+        {
+            let (lo, hi) = t.split_at(4);
+            for (d, w) in a.iter_mut().zip(lo) {
+                *d = i16::from(*w as i8);
+            }
+            for (d, w) in b.iter_mut().zip(hi) {
+                *d = i16::from(*w as i8);
             }
         }
-        let [a, b, c, d, e, f, g, h] = lanes;
-        let mut sums = [a + b + c + d, e + f + g + h].into_iter();
-        for o in acc.iter_mut() {
-            *o = sums.next().unwrap_or(0);
+        for (o, r) in acc.iter_mut().zip(&rows) {
+            *o = r
+                .iter()
+                .zip(x)
+                .map(|(&w, &xi)| i32::from(w) * i32::from(xi))
+                .sum();
         }
     }
 }
