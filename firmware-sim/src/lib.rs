@@ -1,12 +1,33 @@
 //! # veer-sim
 //!
-//! Host-side simulation around veer-core: open-loop runs of the three dynamics models and the
-//! standard ship maneuvering tests ([`maneuver`]), driven by the `veer-sim` command-line tool.
+//! The closed loop of a veer controller against its plant, with sensor emulation, and the
+//! host tools around it.
 //!
-//! `veer-sim maneuver --model kvlcc2 --turning-circle --rudder-deg 35` runs the ITTC 35° turning
-//! circle of the KVLCC2 tanker and prints advance, transfer and tactical diameter; see the
-//! crate's README for every flag, the CSV format and the figures obtained.
+//! no_std and allocation-free (`--no-default-features`; the firmware runs this very code):
+//! - [`closed_loop`]: veer-core's `Controller` (f32 or int8 policy) against the plant
+//!   (veer-core dynamics + linear obstacles, veer-core's episode rules), in fixed steps.
+//! - [`sensor`]: the noise models between plant and controller (multiplicative, additive,
+//!   dropout).
+//! - [`rng`]: ChaCha8 streams per scenario and Box–Muller Gaussians, bit-identical on x86_64 and
+//!   thumbv7em.
+//! - [`embedded`]: the shipped actor and validation set as bytes.
+//!
+//! With the default `std` feature:
+//! - [`host`]: actor and scenario files (through veer-train's readers), batches on threads,
+//!   summaries, traces, noise sweeps, plots; the `veer-sim` CLI (`run`, `sweep`, `maneuver`).
+//! - [`maneuver`]: open-loop runs and the standard ship maneuvering tests.
+//!
+//! See the crate's README for the commands, noise models, determinism guarantee and formats.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod closed_loop;
+pub mod embedded;
+pub mod rng;
+pub mod sensor;
+
+#[cfg(feature = "std")]
+pub mod host;
+#[cfg(feature = "std")]
 pub mod maneuver;

@@ -6,20 +6,90 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
 use veer_sim::maneuver::{self, Inputs, Mode, ModelKind, Request, TurnSpec, ZigZagSpec};
+use veer_sim::sensor::SensorNoise;
 
-/// veer's simulator: open-loop runs of the dynamics models and standard maneuvers.
+/// veer's simulator: the closed loop of a trained actor with sensor noise, noise sweeps, and
+/// open-loop maneuvers. Without a subcommand: the shipped point-mass actor on the shipped
+/// validation set (the same as `veer-sim run`).
 #[derive(Parser, Debug)]
 #[command(name = "veer-sim", version, about)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Closed loop: an actor on a scenario file, with an optional sensor-noise model.
+    Run(RunArgs),
+    /// Success ratio against the noise level for each noise model (table, CSV, PNG).
+    Sweep(SweepArgs),
     /// Run a model open loop (fixed inputs, turning circle or zig-zag); CSV t,x,y,psi,u,v,r.
     Maneuver(ManeuverArgs),
+}
+
+/// The actor and scenarios of `run` and `sweep`.
+#[derive(Args, Debug)]
+struct Files {
+    /// Actor file: VEERACTR (f32) or VEERQACT (int8), told apart by the magic bytes
+    /// [default: the embedded data/point-mass.actor.q8].
+    #[arg(long, value_name = "FILE")]
+    actor: Option<PathBuf>,
+    /// Scenario file: a VEERSCEN validation set or pool, or JSON Lines
+    /// [default: the embedded data/point-mass.val].
+    #[arg(long, value_name = "FILE")]
+    scenarios: Option<PathBuf>,
+    /// Only the first N scenarios.
+    #[arg(long, value_name = "N")]
+    limit: Option<usize>,
+    /// Seed of the sensor noise (scenario i draws from ChaCha8 stream (seed, i)).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    #[command(flatten)]
+    inputs: Files,
+    /// Sensor-noise model (default: none).
+    #[arg(long, value_enum)]
+    noise: Option<NoiseKind>,
+    /// σ of the multiplicative model (N(1, σ)) or of the additive model (in units of d_scale for
+    /// positions and u_scale for velocities), in [0, 1].
+    #[arg(long, allow_negative_numbers = true)]
+    sigma: Option<f32>,
+    /// Dropout probability p in [0, 1].
+    #[arg(long, allow_negative_numbers = true)]
+    drop_prob: Option<f32>,
+    /// Write every control step of every scenario to FILE (.csv or .jsonl).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Draw the trajectories of the first N scenarios as PNGs into --out-dir.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    plot: usize,
+    /// Directory for scenarios.csv and the trajectory PNGs.
+    #[arg(long, value_name = "DIR")]
+    out_dir: Option<PathBuf>,
+    /// Also print the per-scenario table.
+    #[arg(long)]
+    per_scenario: bool,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    #[command(flatten)]
+    inputs: Files,
+    /// Noise levels: LO:HI:STEP, a comma list or one value, each in [0, 1] (σ; p for dropout).
+    #[arg(long, value_name = "GRID", default_value = "0:0.3:0.05")]
+    sigma: String,
+    /// Noise models to sweep, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "multiplicative,additive,dropout")]
+    models: Vec<NoiseKind>,
+    /// Directory for noise-sweep.csv and noise-sweep.png.
+    #[arg(long, value_name = "DIR", default_value = ".")]
+    out_dir: PathBuf,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -269,10 +339,176 @@ fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// No subcommand: the embedded actor on the embedded validation set, no noise.
+fn default_cmd() -> Result<(), SimError> {
+    let actor = ActorFile::embedded()?;
+    let set = ScenarioSet::embedded()?;
+    host::check_pair(&actor, &set)?;
+    let (results, _) = host::run_set(&actor, &set, &SensorNoise::NONE, 0, None)?;
+    let summary = Summary::new(&set, &results);
+    println!("{}; no noise", describe(&actor, &set));
+    print!("{}", summary.table());
+    println!("success ratio: {:.4}", summary.all.ratio());
+    Ok(())
+}
+
+fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
+    let actor = match &i.actor {
+        Some(p) => ActorFile::read(p)?,
+        None => ActorFile::embedded()?,
+    };
+    let mut set = match &i.scenarios {
+        Some(p) => ScenarioSet::read(p)?,
+        None => ScenarioSet::embedded()?,
+    };
+    if let Some(n) = i.limit {
+        if n == 0 {
+            return Err(SimError::Usage("--limit must be at least 1".into()));
+        }
+        set.truncate(n);
+    }
+    host::check_pair(&actor, &set)?;
+    for w in &set.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok((actor, set))
+}
+
+fn describe(actor: &ActorFile, set: &ScenarioSet) -> String {
+    format!(
+        "actor {} ({}), {} scenarios of {} ({})",
+        actor.source.path().display(),
+        actor.actor().kind(),
+        set.scenarios.len(),
+        set.source.path().display(),
+        set.model
+    )
+}
+
+fn noise_of(a: &RunArgs, set: &ScenarioSet) -> Result<(SensorNoise, String), SimError> {
+    let usage = |m: &str| Err(SimError::Usage(m.into()));
+    match (a.noise, a.sigma, a.drop_prob) {
+        (None, None, None) => Ok((SensorNoise::NONE, "no noise".into())),
+        (None, _, _) => usage("--sigma and --drop-prob need --noise"),
+        (Some(NoiseKind::Dropout), Some(_), _) => {
+            usage("--noise dropout takes --drop-prob P, not --sigma")
+        }
+        (Some(NoiseKind::Dropout), None, p) => {
+            let p = p.unwrap_or(0.0);
+            Ok((SensorNoise::dropout(p)?, format!("dropout p = {p}")))
+        }
+        (Some(_), _, Some(_)) => usage("--drop-prob only applies to --noise dropout"),
+        (Some(k), s, None) => {
+            let s = s.unwrap_or(0.0);
+            Ok((
+                k.noise(&set.preset(), s)?,
+                format!("{} sigma = {s}", k.name()),
+            ))
+        }
+    }
+}
+
+fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
+    let (actor, set) = load(&a.inputs)?;
+    let (noise, label) = noise_of(a, &set)?;
+    let trace = a
+        .trace
+        .as_deref()
+        .map(TraceFormat::of)
+        .transpose()?;
+    if a.plot > 0 && a.out_dir.is_none() {
+        return Err(SimError::Usage("--plot N needs --out-dir DIR".into()));
+    }
+    let seed = a.inputs.seed;
+    let (results, traces) = host::run_set(&actor, &set, &noise, seed, trace)?;
+    let summary = Summary::new(&set, &results);
+    println!("{}; {label}, seed {seed}", describe(&actor, &set));
+    if a.per_scenario {
+        print!("{}", host::scenarios_table(&set, &results));
+    }
+    print!("{}", summary.table());
+    if let (Some(path), Some(f)) = (&a.trace, trace) {
+        let header = f.header();
+        let mut parts: Vec<&str> = vec![&header];
+        parts.extend(traces.iter().map(String::as_str));
+        host::write_text(path, &parts)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &a.out_dir {
+        std::fs::create_dir_all(dir).map_err(|error| SimError::Io {
+            path: dir.clone(),
+            error,
+        })?;
+        let csv = dir.join("scenarios.csv");
+        host::write_text(&csv, &[&host::scenarios_csv(&set, &results)])?;
+        println!("wrote {}", csv.display());
+        for i in 0..a.plot.min(set.scenarios.len()) {
+            let (r, rows) = host::trajectory(&actor, &set, i, &noise, seed)?;
+            let rec = &set.records[i];
+            let title = format!(
+                "scenario {i}: N_obst {}, CR {}/{}, {label}: {} at {:.1} s, dmin {:.2} m",
+                rec.n_obst,
+                rec.hits,
+                set.cells,
+                host::outcome_name(r.outcome),
+                r.time,
+                r.min_distance
+            );
+            let path = dir.join(format!("trajectory-{i:04}.png"));
+            veer_train::plot::trajectories(
+                &path,
+                &veer_train::plot::TrajectoryPlot {
+                    title,
+                    r_coll: set.preset().r_coll,
+                    trace: &rows,
+                },
+            )?;
+            println!("wrote {}", path.display());
+        }
+    }
+    println!("success ratio: {:.4}", summary.all.ratio());
+    Ok(())
+}
+
+fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
+    let values = host::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
+    let (actor, set) = load(&a.inputs)?;
+    let mut kinds = a.models.clone();
+    kinds.dedup();
+    println!("{}, seed {}", describe(&actor, &set), a.inputs.seed);
+    let points = host::sweep(&actor, &set, &kinds, &values, a.inputs.seed, |p| {
+        eprintln!(
+            "{} {}: success ratio {:.4}",
+            p.kind.name(),
+            p.value,
+            p.summary.all.ratio()
+        )
+    })?;
+    print!("{}", host::sweep_table(&kinds, &values, &points));
+    std::fs::create_dir_all(&a.out_dir).map_err(|error| SimError::Io {
+        path: a.out_dir.clone(),
+        error,
+    })?;
+    let csv = a.out_dir.join("noise-sweep.csv");
+    let png = a.out_dir.join("noise-sweep.png");
+    let title = format!(
+        "{} actor, {} scenarios: success vs sensor noise",
+        actor.actor().kind(),
+        set.scenarios.len()
+    );
+    host::sweep_plot(&png, &title, &points)?;
+    host::write_text(&csv, &[&host::sweep_csv(&points)])?;
+    println!("wrote {}\nwrote {}", csv.display(), png.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Maneuver(a) => maneuver_cmd(a),
+        Some(Command::Maneuver(a)) => maneuver_cmd(a),
+        Some(Command::Run(a)) => run_cmd(a).map_err(|e| e.to_string()),
+        Some(Command::Sweep(a)) => sweep_cmd(a).map_err(|e| e.to_string()),
+        None => default_cmd().map_err(|e| e.to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -260,22 +260,7 @@ impl ScenarioFile {
         // place while read, except by a resuming `pool build`, which only appends or cuts a torn
         // tail beyond the whole records this map covers.
         let map = unsafe { Mmap::map(&file) }.map_err(io(path))?;
-        let header = Header::from_bytes(&map)?;
-        let body = map.len() as u64 - HEADER_LEN as u64;
-        let count = body / RECORD_LEN as u64;
-        let extra = body % RECORD_LEN as u64;
-        if extra != 0 {
-            return Err(FormatError::TornRecord {
-                records: count,
-                extra,
-            });
-        }
-        if header.count != 0 && header.count != count {
-            return Err(FormatError::CountMismatch {
-                declared: header.count,
-                found: count,
-            });
-        }
+        let (header, count) = check_layout(&map)?;
         Ok(ScenarioFile {
             path: path.to_path_buf(),
             header,
@@ -357,6 +342,42 @@ impl ScenarioFile {
     pub fn read_all(&self) -> Result<Vec<Record>, FormatError> {
         self.records().collect()
     }
+}
+
+/// Checks a whole scenario file's bytes (header, whole records, declared count) and returns the
+/// header and the record count: the checks of [`ScenarioFile::open`].
+fn check_layout(bytes: &[u8]) -> Result<(Header, u64), FormatError> {
+    let header = Header::from_bytes(bytes)?;
+    let body = bytes.len() as u64 - HEADER_LEN as u64;
+    let count = body / RECORD_LEN as u64;
+    let extra = body % RECORD_LEN as u64;
+    if extra != 0 {
+        return Err(FormatError::TornRecord {
+            records: count,
+            extra,
+        });
+    }
+    if header.count != 0 && header.count != count {
+        return Err(FormatError::CountMismatch {
+            declared: header.count,
+            found: count,
+        });
+    }
+    Ok((header, count))
+}
+
+/// Parses a whole scenario file held in memory (e.g. `include_bytes!`) with the checks of
+/// [`ScenarioFile::open`] and [`ScenarioFile::read_all`]: the header and every record.
+pub fn read_bytes(bytes: &[u8]) -> Result<(Header, Vec<Record>), FormatError> {
+    let (header, count) = check_layout(bytes)?;
+    let body = bytes.get(HEADER_LEN..).unwrap_or_default();
+    let records = body
+        .chunks_exact(RECORD_LEN)
+        .take(count as usize)
+        .enumerate()
+        .map(|(i, b)| Record::from_bytes(b, i as u64, header.cells()))
+        .collect::<Result<_, _>>()?;
+    Ok((header, records))
 }
 
 /// Writes a complete scenario file (header + records) to a temporary file beside `path`, fsyncs
