@@ -350,7 +350,12 @@ pub fn run_set(
     check_pair(actor, set)?;
     let policy = actor.actor();
     with_model!(set.model, |m| run_model(
-        policy, m, &set.scenarios, noise, seed, trace
+        policy,
+        m,
+        &set.scenarios,
+        noise,
+        seed,
+        trace
     ))
 }
 
@@ -362,10 +367,8 @@ fn run_model<P: Policy + Sync + Copy, D: Dynamics + Clone + Sync>(
     seed: u64,
     trace: Option<TraceFormat>,
 ) -> Result<(Vec<RunResult>, Vec<String>), SimError> {
-    let controller = Controller::new(policy, model).map_err(|error| SimError::Episode {
-        index: 0,
-        error,
-    })?;
+    let controller =
+        Controller::new(policy, model).map_err(|error| SimError::Episode { index: 0, error })?;
     let out: Vec<(RunResult, String)> = scenarios
         .par_iter()
         .enumerate()
@@ -502,7 +505,8 @@ pub fn outcome_name(o: Outcome) -> &'static str {
 
 /// The per-scenario table as CSV: `scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps`.
 pub fn scenarios_csv(set: &ScenarioSet, results: &[RunResult]) -> String {
-    let mut out = String::from("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps\n");
+    let mut out =
+        String::from("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps\n");
     for (i, (r, rec)) in results.iter().zip(&set.records).enumerate() {
         let _ = writeln!(
             out,
@@ -750,8 +754,9 @@ pub fn sweep(
 
 /// The sweep as CSV: `noise_model,value,scenarios,successes,success_ratio,ratio_n1,ratio_n2,ratio_n3`.
 pub fn sweep_csv(points: &[SweepPoint]) -> String {
-    let mut out =
-        String::from("noise_model,value,scenarios,successes,success_ratio,ratio_n1,ratio_n2,ratio_n3\n");
+    let mut out = String::from(
+        "noise_model,value,scenarios,successes,success_ratio,ratio_n1,ratio_n2,ratio_n3\n",
+    );
     for p in points {
         let s = &p.summary;
         let _ = write!(

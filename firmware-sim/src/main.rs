@@ -85,7 +85,12 @@ struct SweepArgs {
     #[arg(long, value_name = "GRID", default_value = "0:0.3:0.05")]
     sigma: String,
     /// Noise models to sweep, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "multiplicative,additive,dropout")]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "multiplicative,additive,dropout"
+    )]
     models: Vec<NoiseKind>,
     /// Directory for noise-sweep.csv and noise-sweep.png.
     #[arg(long, value_name = "DIR", default_value = ".")]
@@ -411,11 +416,7 @@ fn noise_of(a: &RunArgs, set: &ScenarioSet) -> Result<(SensorNoise, String), Sim
 fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
     let (actor, set) = load(&a.inputs)?;
     let (noise, label) = noise_of(a, &set)?;
-    let trace = a
-        .trace
-        .as_deref()
-        .map(TraceFormat::of)
-        .transpose()?;
+    let trace = a.trace.as_deref().map(TraceFormat::of).transpose()?;
     if a.plot > 0 && a.out_dir.is_none() {
         return Err(SimError::Usage("--plot N needs --out-dir DIR".into()));
     }
@@ -471,7 +472,8 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
 }
 
 fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
-    let values = host::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
+    let values =
+        host::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
     let (actor, set) = load(&a.inputs)?;
     let mut kinds = a.models.clone();
     kinds.dedup();

@@ -192,7 +192,8 @@ impl Sensor {
         let n = self.noise;
         let mut out = Vec::new();
         for (o, held) in truth.iter().zip(self.held.iter_mut()) {
-            let dropped = !first && n.drop_prob > 0.0 && self.normal.unit() < f64::from(n.drop_prob);
+            let dropped =
+                !first && n.drop_prob > 0.0 && self.normal.unit() < f64::from(n.drop_prob);
             let seen = match (*held, dropped) {
                 (Some(h), true) => h,
                 _ => {

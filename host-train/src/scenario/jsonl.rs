@@ -195,8 +195,18 @@ pub fn import(path: &Path, grid: Grid, model: Option<ModelKind>) -> Result<Impor
     let mut parsed = Vec::with_capacity(lines.len());
     let mut kind = model;
     for (no, text) in &lines {
-        let s: JsonScenario = serde_json::from_str(text)
-            .map_err(|e| err(*no, format!("invalid scenario JSON: {e}")))?;
+        let s: JsonScenario = serde_json::from_str(text).map_err(|e| {
+            // JSON has no NaN or infinity literals; say so when a line tries one.
+            let hint = if ["NaN", "nan", "Infinity", "inf"]
+                .iter()
+                .any(|w| text.contains(w))
+            {
+                " (NaN and infinite values are not allowed: every value must be a finite number)"
+            } else {
+                ""
+            };
+            err(*no, format!("invalid scenario JSON: {e}{hint}"))
+        })?;
         let m = ModelKind::from_name(&s.model)
             .ok_or_else(|| err(*no, format!("unknown model `{}`", s.model)))?;
         match kind {
