@@ -347,7 +347,11 @@ pub fn success_lines(
 ) -> Result<(), PlotError> {
     let xs = series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0));
     let (x0, x1) = xs.fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
-    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (x0.min(0.0), x0.max(0.0) + 1.0) };
+    let (x0, x1) = if x0 < x1 {
+        (x0, x1)
+    } else {
+        (x0.min(0.0), x0.max(0.0) + 1.0)
+    };
     render_png(path, (900, 560), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 22))
