@@ -57,12 +57,12 @@ fn only(dir: &Path, keep: &[&str]) {
     );
 }
 
-const LINE: &str = r#"{"model":"point-mass","agent":{"x":0,"y":0,"psi":0,"u":1.5,"v":0,"r":0},"obstacles":[OBST],"n_obst":N,"cr":0,"cr_hits":0,"cr_cells":121}"#;
+const LINE: &str = r#"{"model":"point-mass","agent":{"x":0,"y":0,"psi":0,"u":1.5,"v":0,"r":0},"obstacles":[OBST],"n_obst":COUNT,"cr":0,"cr_hits":0,"cr_cells":121}"#;
 const OBST: &str = r#"{"x":12,"y":1,"heading":3.1,"speed":1}"#;
 
 fn jsonl_line(n: usize, obstacle: &str) -> String {
     LINE.replace("OBST", &vec![obstacle; n].join(","))
-        .replace("N", &n.to_string())
+        .replace("COUNT", &n.to_string())
 }
 
 #[test]

@@ -34,7 +34,7 @@ fn trace_of(actor: &ActorFile, set: &ScenarioSet, noise: &SensorNoise, seed: u64
 #[test]
 fn same_seed_same_bytes_and_seeds_differ_under_noise() {
     let set = scenarios(24);
-    for bytes in [common::f32_actor(3), common::int8_actor(3)] {
+    for (bytes, int8) in [(common::f32_actor(3), false), (common::int8_actor(3), true)] {
         let actor = actor_file(bytes);
         let p = set.preset();
         for (kind, v) in [
@@ -46,8 +46,13 @@ fn same_seed_same_bytes_and_seeds_differ_under_noise() {
             let a = trace_of(&actor, &set, &noise, 7);
             let b = trace_of(&actor, &set, &noise, 7);
             assert_eq!(a, b, "{kind:?}: same seed, different bytes");
-            let c = trace_of(&actor, &set, &noise, 8);
-            assert_ne!(a, c, "{kind:?}: seeds 7 and 8 gave the same trace");
+            // The random int8 net saturates (a constant action), so multiplicative noise, which
+            // only reaches the policy, cannot show in its trace; the other models show in the
+            // measured columns.
+            if !(int8 && kind == NoiseKind::Multiplicative) {
+                let c = trace_of(&actor, &set, &noise, 8);
+                assert_ne!(a, c, "{kind:?}: seeds 7 and 8 gave the same trace");
+            }
         }
     }
 }
