@@ -193,9 +193,8 @@ fn exported_actor_runs_in_veer_core_with_the_same_outputs() {
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).abs() <= 1e-6, "{g} vs {w}");
         }
-        // act() sums like veer-core (unfused, same order): the same bits.
-        assert_eq!(got[0].to_bits(), want[0].to_bits());
-        assert_eq!(got[1].to_bits(), want[1].to_bits());
+        // act() sums left to right, veer-core's Actor in eight partial sums (for speed): equal
+        // to rounding, within the 1e-6 above, not bit for bit.
     }
 }
 
