@@ -254,3 +254,136 @@ fn adam_epilogue_stays_bit_identical_where_the_bias_correction_reaches_one() {
     }
     assert_eq!(out[0], out[1]);
 }
+
+#[test]
+fn transpose_row_sums_is_exact_and_bit_identical_across_isas() {
+    // The fused transpose + bias-gradient sum against the plain loops it replaced (transpose,
+    // then s = 0.0; s += x in column order), bit for bit, on ragged and blocked shapes.
+    let _ = simd();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for case in 0..120 {
+        let (r, c) = if case < 4 {
+            ([128, 128, 2, 8][case], 32)
+        } else {
+            (pick(&mut rng, 70), pick(&mut rng, 70))
+        };
+        let src = uniform(&mut rng, r * c);
+        let mut want_t = vec![0.0; r * c];
+        kernels::transpose(Isa::Portable, &src, r, c, &mut want_t);
+        let want_s: Vec<u32> = (0..r)
+            .map(|i| {
+                let mut s = 0.0f32;
+                for j in 0..c {
+                    s += src[i * c + j];
+                }
+                s.to_bits()
+            })
+            .collect();
+        for isa in [Isa::Avx2Fma, Isa::Portable] {
+            let mut d = vec![0.0; r * c];
+            let mut sums = vec![f32::NAN; r + 3];
+            kernels::transpose_row_sums(isa, &src, r, c, &mut d, &mut sums);
+            assert_eq!(d, want_t, "case {case} {isa:?}: transpose");
+            let got: Vec<u32> = sums[..r].iter().map(|x| x.to_bits()).collect();
+            assert_eq!(got, want_s, "case {case} {isa:?}: sums");
+            assert!(
+                sums[r..].iter().all(|x| x.is_nan()),
+                "case {case}: wrote past rows"
+            );
+        }
+    }
+}
+
+#[test]
+fn fused_adam_over_whole_tiles_matches_portable_bit_for_bit() {
+    // Weight-gradient-shaped products (k = 32 like the batch, several row blocks, 6 × 16 tiles,
+    // the 2 × 32 row remainder, ragged columns), with operands that are multiples of 1/8 in
+    // [−2, 2]: every partial sum is exact in f32, so FMA and unfused sums agree and the fused
+    // Adam + soft update must agree bit for bit across instruction sets and with the scalar
+    // formula applied to the stored product.
+    let _ = simd();
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let eighths = |rng: &mut ChaCha8Rng, n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|_| ((rng.next_u32() % 33) as f32 - 16.0) / 8.0)
+            .collect()
+    };
+    let cfg = AdamConfig {
+        lr: 1e-3,
+        beta1: 0.9,
+        beta2: 0.999,
+        eps: 1e-8,
+    };
+    for case in 0..24 {
+        let (m, n, k) = if case < 3 {
+            ([128, 22, 20][case], 128, 32)
+        } else {
+            (pick(&mut rng, 40), pick(&mut rng, 150), pick(&mut rng, 40))
+        };
+        let a = eighths(&mut rng, m * k);
+        let b = eighths(&mut rng, k * n);
+        let p0 = uniform(&mut rng, m * n);
+        let t0 = uniform(&mut rng, m * n);
+        let g = Gemm {
+            m,
+            n,
+            k,
+            a: &a,
+            a_rs: k,
+            a_cs: 1,
+            b: &b,
+            ldb: n,
+            init: Init::Zero,
+            post: Post::None,
+        };
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut results = Vec::new();
+        for isa in [Isa::Avx2Fma, Isa::Portable] {
+            let mut opt = Adam::new(m * n, cfg);
+            let (mut p, mut t) = (p0.clone(), t0.clone());
+            for step in 0..3 {
+                let s = opt.begin_step();
+                let target = (step != 1).then_some((&mut t[..], Soft::new(0.01)));
+                let out = Out::Adam(AdamOut {
+                    p: &mut p,
+                    m: &mut opt.m,
+                    v: &mut opt.v,
+                    step: s,
+                    target,
+                });
+                kernels::gemm(isa, &g, out);
+            }
+            results.push((bits(&p), bits(&t), bits(&opt.m), bits(&opt.v)));
+        }
+        // The scalar reference: the product stored, then Adam and the soft update by hand.
+        let mut grad = vec![0.0; m * n];
+        kernels::gemm(
+            Isa::Portable,
+            &g,
+            Out::Store {
+                c: &mut grad,
+                ldc: n,
+            },
+        );
+        let mut opt = Adam::new(m * n, cfg);
+        let (mut p, mut t) = (p0.clone(), t0.clone());
+        for step in 0..3 {
+            opt.step(&mut p, &grad);
+            if step != 1 {
+                let soft = Soft::new(0.01);
+                for (ti, pi) in t.iter_mut().zip(&p) {
+                    *ti = veer_train::td3::adam::soft(*pi, *ti, &soft);
+                }
+            }
+        }
+        let want = (bits(&p), bits(&t), bits(&opt.m), bits(&opt.v));
+        assert_eq!(
+            results[0], want,
+            "case {case}: AVX2 vs scalar ({m}×{n}, k {k})"
+        );
+        assert_eq!(
+            results[1], want,
+            "case {case}: portable vs scalar ({m}×{n}, k {k})"
+        );
+    }
+}

@@ -255,6 +255,38 @@ pub fn transpose(isa: Isa, src: &[f32], rows: usize, cols: usize, dst: &mut [f32
     }
 }
 
+/// [`transpose`], and `sums[i] = Σⱼ src[i·cols + j]` for i < `rows`, summed from 0.0 in
+/// increasing j with one rounding per add (the bias gradient Σ_batch δ of a layer, in the same
+/// order as the plain loop `s = 0.0; for j { s += src[i·cols + j] }`, so the same bits on both
+/// instruction sets). The AVX2 path adds the transposed 8 × 8 blocks as they leave the
+/// registers, saving a second pass over the matrix.
+pub fn transpose_row_sums(
+    isa: Isa,
+    src: &[f32],
+    rows: usize,
+    cols: usize,
+    dst: &mut [f32],
+    sums: &mut [f32],
+) {
+    assert!(src.len() >= rows * cols && dst.len() >= rows * cols && sums.len() >= rows);
+    match isa.supported() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 was detected at run time; the assert above bounds every access.
+        Isa::Avx2Fma => unsafe { avx2::transpose_row_sums(src, rows, cols, dst, sums) },
+        _ => {
+            for i in 0..rows {
+                let mut s = 0.0f32;
+                for j in 0..cols {
+                    let x = src[i * cols + j];
+                    dst[j * rows + i] = x;
+                    s += x;
+                }
+                sums[i] = s;
+            }
+        }
+    }
+}
+
 /// y\[j\] += Σₖ x\[k\]·w\[k·n + j\] over k in increasing order, for j < n = `y.len()`, with a
 /// separate multiply and add (no FMA), so both instruction sets give the same bits and the sum
 /// order matches veer-core's `Actor::forward`. `w` is `x.len() × n` row-major.
@@ -589,6 +621,34 @@ mod avx2 {
     /// 8×8 block transpose, scalar edges.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+        // SAFETY: as `transpose_impl` (no sums written).
+        unsafe { transpose_impl::<false>(src, rows, cols, dst, &mut []) }
+    }
+
+    /// [`super::transpose_row_sums`]: the transpose, and the row sums accumulated from the
+    /// transposed blocks (lane l of block row i holds row i + l; the column blocks go in
+    /// increasing order, the 8 columns of a block one add each in increasing order, then the
+    /// ragged columns: every row's sum runs over j = 0, 1, 2, … from 0.0, as the scalar loop).
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn transpose_row_sums(
+        src: &[f32],
+        rows: usize,
+        cols: usize,
+        dst: &mut [f32],
+        sums: &mut [f32],
+    ) {
+        // SAFETY: the caller checked `sums.len() >= rows` and the matrix bounds.
+        unsafe { transpose_impl::<true>(src, rows, cols, dst, sums) }
+    }
+
+    #[inline(always)]
+    unsafe fn transpose_impl<const SUMS: bool>(
+        src: &[f32],
+        rows: usize,
+        cols: usize,
+        dst: &mut [f32],
+        sums: &mut [f32],
+    ) {
         let (r8, c8) = (rows / 8 * 8, cols / 8 * 8);
         // SAFETY: the caller asserted both slices hold rows·cols elements; every block index
         // below is i < r8 ≤ rows, j < c8 ≤ cols.
@@ -596,6 +656,7 @@ mod avx2 {
             let s = src.as_ptr();
             let d = dst.as_mut_ptr();
             for i in (0..r8).step_by(8) {
+                let mut sum = _mm256_setzero_ps();
                 for j in (0..c8).step_by(8) {
                     let mut x = [_mm256_setzero_ps(); 8];
                     for (q, xq) in x.iter_mut().enumerate() {
@@ -629,19 +690,35 @@ mod avx2 {
                     ];
                     for (q, yq) in y.iter().enumerate() {
                         _mm256_storeu_ps(d.add((j + q) * rows + i), *yq);
+                        if SUMS {
+                            sum = _mm256_add_ps(sum, *yq);
+                        }
                     }
+                }
+                if SUMS {
+                    _mm256_storeu_ps(sums.as_mut_ptr().add(i), sum);
                 }
             }
         }
         // The ragged right columns of the blocked rows, then the ragged bottom rows.
         for i in 0..r8 {
             for j in c8..cols {
-                dst[j * rows + i] = src[i * cols + j];
+                let x = src[i * cols + j];
+                dst[j * rows + i] = x;
+                if SUMS {
+                    sums[i] += x;
+                }
             }
         }
         for i in r8..rows {
+            let mut s = 0.0f32;
             for j in 0..cols {
-                dst[j * rows + i] = src[i * cols + j];
+                let x = src[i * cols + j];
+                dst[j * rows + i] = x;
+                s += x;
+            }
+            if SUMS {
+                sums[i] = s;
             }
         }
     }

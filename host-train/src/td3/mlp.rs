@@ -441,15 +441,9 @@ impl Mlp {
             }
             // 2. Weight gradient (dense block at l.w) and bias gradient.
             let g = if l.t {
-                // ∇Wᵀ (k × n) = input (k × B) · δᵀ, with δ made batch-major (B × n).
-                kernels::transpose(isa, delta, l.n, bsz, &mut ws.bm);
-                let db = &mut ws.db[..l.n];
-                db.fill(0.0);
-                for row in ws.bm.chunks_exact(l.n).take(bsz) {
-                    for (s, &d) in db.iter_mut().zip(row) {
-                        *s += d;
-                    }
-                }
+                // ∇Wᵀ (k × n) = input (k × B) · δᵀ, with δ made batch-major (B × n); the bias
+                // gradient Σ_batch δ (from 0.0, in batch order) in the same pass.
+                kernels::transpose_row_sums(isa, delta, l.n, bsz, &mut ws.bm, &mut ws.db);
                 Gemm {
                     m: l.k,
                     n: l.n,
