@@ -8,7 +8,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use veer_train::bench::bench_steps_per_second;
-use veer_train::td3::kernels::{self, Gemm, Init, Isa, Out, Post};
+use veer_train::td3::adam::{Adam, AdamConfig};
+use veer_train::td3::kernels::{self, AdamOut, Gemm, Init, Isa, Out, Post};
 use veer_train::td3::{Hyperparameters, Td3};
 
 const OBS: usize = 20;
@@ -121,9 +122,42 @@ fn shapes(c: &mut Criterion) {
             )
         })
     });
+    // The same product with the fused Adam epilogue (the critic's 128 × 128 weight step; hot
+    // caches, past t = 16 628 so the bias-correction division is skipped, as in most of a run).
+    let mut opt = Adam::new(
+        h * h,
+        AdamConfig {
+            lr: 1e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+        },
+    );
+    opt.t = 20_000;
+    let mut p = w.clone();
+    c.bench_function("gemm/weight-grad-adam-128x128x32", |b| {
+        b.iter(|| {
+            let step = opt.begin_step();
+            kernels::gemm(
+                isa,
+                black_box(&g),
+                Out::Adam(AdamOut {
+                    p: &mut p,
+                    m: &mut opt.m,
+                    v: &mut opt.v,
+                    step,
+                    target: None,
+                }),
+            )
+        })
+    });
     let mut t = vec![0.0f32; h * bsz];
     c.bench_function("transpose-128x32", |b| {
         b.iter(|| kernels::transpose(isa, black_box(&x), h, bsz, &mut t))
+    });
+    let mut sums = vec![0.0f32; h];
+    c.bench_function("transpose-row-sums-128x32", |b| {
+        b.iter(|| kernels::transpose_row_sums(isa, black_box(&x), h, bsz, &mut t, &mut sums))
     });
 }
 
