@@ -24,7 +24,8 @@
 //! - Deterministic: no randomness and no global state; the same inputs give the same bits (for a
 //!   fixed math backend, see [`math`]).
 #![no_std]
-#![forbid(unsafe_code)]
+// `unsafe` only in `policy::dsp` (inline assembly, `cfg(veer_dsp)`), one SAFETY comment per block.
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),

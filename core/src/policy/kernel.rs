@@ -36,14 +36,23 @@ pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
 /// `packed` is one layer in the packed layout with `x.len()` padded columns (a multiple of 4) and
 /// `out.len()` padded rows (even); `x` holds activation codes in [−32767, 32767]. Shorter slices are read
 /// as far as they go: this never panics, but the caller's shapes decide the result.
+///
+/// On a DSP target (`cfg(veer_dsp)`: `thumbv7em-*`) this is the `SMLAD` kernel of `dsp` when the
+/// weights are 4-byte aligned and the shapes clean (`x.len()` a multiple of 4, `out.len()` even),
+/// else [`portable_dot_rows`]; both give the same integers.
 pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
+    #[cfg(veer_dsp)]
+    if super::dsp::dot_rows(packed, x, out) {
+        return;
+    }
     portable_dot_rows(packed, x, out);
 }
 
 /// The portable kernel: each row pair's weights are first gathered into two contiguous i16 rows,
 /// then each row is one plain i16 × i16 → i32 dot product, the shape compilers turn into
-/// multiply-add-pairs SIMD (SSE2's `pmaddwd`); exact.
-fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
+/// multiply-add-pairs SIMD (SSE2's `pmaddwd`); exact. Same contract as [`dot_rows`] (public so
+/// the firmware's `kerneltest` can compare the kernels).
+pub fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
     let mut rows = [[0i16; MAX_WIDTH]; 2];
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {

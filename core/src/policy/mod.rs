@@ -6,12 +6,16 @@
 //! - [`actor`]: the f32 [`actor::Actor`]: hidden layers ReLU, output tanh.
 //! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
 //!   from the quantized input to the output layer's accumulators.
-//! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization.
+//! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization (on
+//!   `thumbv7em-*` targets an `SMLAD` inline-assembly kernel, private module `dsp`, bit-identical
+//!   to the portable one).
 //!
 //! Every policy implements [`Policy`], the one call a [`Controller`](crate::controller::Controller)
 //! makes each control period.
 
 pub mod actor;
+#[cfg(veer_dsp)]
+mod dsp;
 pub mod kernel;
 pub mod quantized;
 pub mod weights;

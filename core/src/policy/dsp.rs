@@ -1,0 +1,236 @@
+//! The Cortex-M4 (Armv7E-M DSP) kernel of [`kernel::dot_rows`](super::kernel::dot_rows) and a
+//! one-instruction rounding high multiply for the requantization.
+//!
+//! Compiled only with `cfg(veer_dsp)` (set by `core/build.rs` for `thumbv7em-*`, unless
+//! `VEER_NO_DSP` is set). The scheme is the one in [`kernel`](super::kernel)'s module docs:
+//!
+//! - Once per call, the input (x₀, x₁, x₂, x₃) of every 4-column chunk becomes the halfword pairs
+//!   A = (x₀, x₂) and B = (x₁, x₃) in a stack buffer (two words per chunk, plain Rust).
+//! - One hand-written loop over the tile pairs (two rows share every input word). Per two chunks
+//!   of a row pair: one `LDM` of the four weight words W₀, W₁ (rows 2p, 2p + 1 of chunk c), W₀′,
+//!   W₁′ (chunk c + 1), one `LDM` of (A, B, A′, B′), and per weight word W
+//!   `SMLAD(SXTB16(W), A)` + `SMLAD(SXTB16(W, ROR #8), B)`: 18 instructions for 16
+//!   multiply-adds. The column loop is unrolled in full (Duff's device: the code jumps into a
+//!   chain of 32 two-chunk groups, so a row pair runs no loop counter); an odd chunk count runs
+//!   one one-chunk block first. Every product and partial sum is exact (|Σ| < 2³⁰ for any i16
+//!   input and any weight byte with at most [`MAX_WIDTH`] columns), so the result is the portable
+//!   kernel's bit for bit.
+//!
+//! Alignment: `LDM` faults on an unaligned address even on the M4, so the weights must be
+//! 4-byte aligned (true for a `Vec<u8>` and for the firmware's aligned `include_bytes!` wrapper;
+//! plain `include_bytes!` data has alignment 1). [`dot_rows`] checks it and returns `false` (the
+//! caller then runs the portable kernel) when the weights are not aligned or the shapes are not
+//! the clean ones of the contract.
+#![allow(unsafe_code)]
+
+use super::weights::MAX_WIDTH;
+use core::arch::asm;
+
+/// One two-chunk group: weights (W₀, W₁, W₀′, W₁′) → r4, r5, r8, r9; (A, B, A′, B′) →
+/// r10, r11, r12, lr; accumulators r2 (row 2p) and r3 (row 2p + 1); r7 the scratch register.
+macro_rules! group {
+    () => {
+        concat!(
+            "ldm.w r0!, {{r4, r5, r8, r9}}\n",
+            "ldm.w r1!, {{r10, r11, r12, lr}}\n",
+            "sxtb16 r7, r4\n",
+            "smlad r2, r7, r10, r2\n",
+            "sxtb16 r4, r4, ror #8\n",
+            "smlad r2, r4, r11, r2\n",
+            "sxtb16 r7, r5\n",
+            "smlad r3, r7, r10, r3\n",
+            "sxtb16 r5, r5, ror #8\n",
+            "smlad r3, r5, r11, r3\n",
+            "sxtb16 r7, r8\n",
+            "smlad r2, r7, r12, r2\n",
+            "sxtb16 r8, r8, ror #8\n",
+            "smlad r2, r8, lr, r2\n",
+            "sxtb16 r7, r9\n",
+            "smlad r3, r7, r12, r3\n",
+            "sxtb16 r9, r9, ror #8\n",
+            "smlad r3, r9, lr, r3\n",
+        )
+    };
+}
+
+/// [`GROUPS`] = 32 copies of [`group`].
+macro_rules! concat_groups {
+    () => {
+        concat!(
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+            group!(),
+        )
+    };
+}
+/// Two-chunk groups in the unrolled chain: covers [`MAX_WIDTH`] columns.
+const GROUPS: usize = MAX_WIDTH / 8;
+/// Bytes of machine code per group: 18 instructions, all 32-bit encodings (`LDM.W` forced;
+/// `SXTB16` and `SMLAD` have no 16-bit encoding).
+const GROUP_BYTES: usize = 72;
+
+const _: () = assert!(GROUPS == 32, "concat_groups! writes 32 groups");
+
+/// `SMMULR`: ⌊(a·b + 2³¹)/2³²⌋, the rounded high word of the signed product.
+#[inline(always)]
+pub fn smmulr(a: i32, b: i32) -> i32 {
+    let r: i32;
+    // SAFETY: register-only instruction, no memory, no stack, no flags.
+    unsafe {
+        asm!("smmulr {r}, {a}, {b}", r = lateout(reg) r, a = in(reg) a, b = in(reg) b,
+             options(pure, nomem, nostack, preserves_flags));
+    }
+    r
+}
+
+/// out_j = Σᵢ w_ji·xᵢ for the row pairs of `packed` (the kernel layout with `x.len()` columns),
+/// as many pairs as both `packed` and `out` hold; exactly the portable kernel's result. Returns
+/// `false` without touching `out` if this kernel does not apply: `x.len()` not a multiple of 4
+/// in 4 ..= [`MAX_WIDTH`], `packed` not 4-byte aligned, or an odd `out.len()`.
+pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
+    let cols = x.len();
+    let chunks = cols / 4;
+    if cols % 4 != 0
+        || chunks == 0
+        || chunks > 2 * GROUPS
+        || packed.as_ptr() as usize % 4 != 0
+        || out.len() % 2 != 0
+    {
+        return false;
+    }
+    let pair_bytes = 8 * chunks;
+    let pairs = (packed.len() / pair_bytes).min(out.len() / 2);
+    if pairs == 0 {
+        return true;
+    }
+    // (A, B) = ((x₀, x₂), (x₁, x₃)) per chunk, halfword pairs (low half first).
+    let mut xp = [0u32; MAX_WIDTH / 2];
+    for (ab, c) in xp.chunks_exact_mut(2).zip(x.chunks_exact(4)) {
+        if let ([a, b], &[x0, x1, x2, x3]) = (ab, c) {
+            let h = |v: i16| u32::from(v as u16);
+            *a = h(x0) | (h(x2) << 16);
+            *b = h(x1) | (h(x3) << 16);
+        }
+    }
+    let odd = chunks % 2;
+    let gbytes = GROUP_BYTES * (chunks / 2);
+    let w = packed.as_ptr();
+    // In bounds: pairs · pair_bytes ≤ packed.len().
+    let w_end = w.wrapping_add(pairs * pair_bytes);
+    // [xp, acc₀ start, acc₁ start, first target, group target, out, w_end]; the asm fills 3, 4.
+    let mut params: [u32; 8] = [
+        xp.as_ptr() as u32,
+        0,
+        0,
+        0,
+        0,
+        out.as_mut_ptr() as u32,
+        w_end as u32,
+        0,
+    ];
+    // SAFETY: memory reads: the weights from `w` up to `w_end` (pairs·8·chunks bytes, checked
+    // ≤ packed.len() above, 4-byte aligned as LDM needs: checked above), for every pair the
+    // 2·chunks words of `xp` (chunks ≤ 2·GROUPS = MAX_WIDTH/4, so within its MAX_WIDTH/2 words;
+    // u32-aligned) and `params` (aligned u32 array). Memory writes: 2·pairs i32 of `out`
+    // (pairs ≤ out.len()/2; i32-aligned) and words 3..=5 of `params`. The jump targets are
+    // labels of this block: the chain entry lies `gbytes` = 72·⌊chunks/2⌋ ≤ 72·GROUPS bytes
+    // before label 3, i.e. on a group boundary inside the chain of GROUPS groups of exactly 72
+    // bytes (every instruction a 32-bit encoding). Label addresses come from the exact PC
+    // (`mov r4, pc` reads its own address + 4) plus label differences fixed by the assembler, not
+    // from ADR (relative to Align(PC, 4), off by 2 when the function sits at 2 mod 4). r6 and r7
+    // (not allowed as asm operands) are saved and restored around the block; the stack is used
+    // only for that push/pop. No flags are relied upon across the block.
+    unsafe {
+        asm!(
+            "push {{r6, r7}}",
+            "mov r6, r1",
+            "mov r4, pc",
+            "b.w 9f",
+            "6:",
+            ".hword 3f - 6b",
+            ".hword 4f - 6b",
+            "9:",
+            "ldrh r8, [r4, #2]",
+            "ldrh r9, [r4, #4]",
+            "add r4, r4, #3",
+            "add r8, r8, r4",
+            "sub r8, r8, r5",
+            "add r5, r9, r4",
+            "str r8, [r6, #16]",
+            "mov r4, r8",
+            "cmp r2, #0",
+            "it ne",
+            "movne r4, r5",
+            "str r4, [r6, #12]",
+            // Per row pair: xp, acc₀, acc₁, first target, group target.
+            "2:",
+            "ldm.w r6, {{r1, r2, r3, r4, r5}}",
+            "bx r4",
+            concat_groups!(),
+            "3:",
+            "ldrd r4, r5, [r6, #20]",
+            "stm r4!, {{r2, r3}}",
+            "str r4, [r6, #20]",
+            "cmp r0, r5",
+            "bne 2b",
+            "b 5f",
+            // One chunk (odd chunk counts), then into the chain.
+            "4:",
+            "ldm.w r0!, {{r8, r9}}",
+            "ldm.w r1!, {{r10, r11}}",
+            "sxtb16 r7, r8",
+            "smlad r2, r7, r10, r2",
+            "sxtb16 r8, r8, ror #8",
+            "smlad r2, r8, r11, r2",
+            "sxtb16 r7, r9",
+            "smlad r3, r7, r10, r3",
+            "sxtb16 r9, r9, ror #8",
+            "smlad r3, r9, r11, r3",
+            "bx r5",
+            "5:",
+            "pop {{r6, r7}}",
+            inout("r0") w => _,
+            inout("r1") params.as_mut_ptr() => _,
+            inout("r2") odd => _,
+            out("r3") _,
+            out("r4") _,
+            inout("r5") gbytes => _,
+            out("r8") _,
+            out("r9") _,
+            out("r10") _,
+            out("r11") _,
+            out("r12") _,
+            out("lr") _,
+        );
+    }
+    true
+}

@@ -1,0 +1,150 @@
+//! The DSP kernel against the portable kernel and an i64 reference, on the target.
+//!
+//! 400 random shapes (rows 1..=256, columns 1..=256; every fifth case at the extremes: weights
+//! ±127 and inputs ±32767, the largest |Σ wx| the contract allows, and every fifth of the others
+//! mixing ±32767 into random inputs), each through `kernel::dot_rows` (the SMLAD kernel here),
+//! `dot_rows` on blocks of 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights,
+//! with the weights at offsets 0 (aligned: the SMLAD kernel) and 1, 2 (unaligned: the portable
+//! fallback); plus an odd `out` and a column count that is not a multiple of 4 (fallbacks).
+//! Prints `kerneltest: N passed, 0 failed` and exits 0, or the first mismatch and exits 1.
+//! Run: `cargo kernel-test` or `firmware-sim/firmware/run kerneltest`.
+#![no_std]
+#![no_main]
+
+use cortex_m_rt::entry;
+use panic_semihosting as _;
+use veer_core::policy::kernel::{self, packed_index, padded, portable_dot_rows};
+use veer_firmware::{out, println};
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> u32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 33) as u32
+    }
+    fn weight(&mut self) -> i8 {
+        ((self.next() % 255) as i32 - 127) as i8
+    }
+    fn code(&mut self) -> i16 {
+        ((self.next() % 65535) as i32 - 32767) as i16
+    }
+}
+
+const MAXW: usize = 256;
+static mut W: [i8; MAXW * MAXW] = [0; MAXW * MAXW];
+/// Packed weights, 4 bytes of slack in front for the unaligned cases.
+#[repr(C, align(4))]
+struct Buf([u8; MAXW * MAXW + 4]);
+static mut PACKED: Buf = Buf([0; MAXW * MAXW + 4]);
+
+fn mismatch(what: &str, case: u32, rows: usize, cols: usize, offset: usize, j: usize) -> ! {
+    println!(
+        "kerneltest: MISMATCH {} case {} ({}x{}, offset {}) row {}",
+        what, case, rows, cols, offset, j
+    );
+    out::exit(1)
+}
+
+#[entry]
+fn main() -> ! {
+    // SAFETY: single-threaded, no interrupts; the only references to these statics.
+    let (w, packed) = unsafe {
+        (
+            &mut *core::ptr::addr_of_mut!(W),
+            &mut (*core::ptr::addr_of_mut!(PACKED)).0,
+        )
+    };
+    let mut rng = Lcg(7);
+    let mut passed = 0u32;
+    for case in 0..400u32 {
+        let rows = 1 + (rng.next() % 256) as usize;
+        let cols = 1 + (rng.next() % 256) as usize;
+        let extreme = case % 5 == 0;
+        let mixed = case % 5 == 1;
+        for v in w[..rows * cols].iter_mut() {
+            *v = match (extreme, rng.next() % 2) {
+                (true, 0) => 127,
+                (true, _) => -127,
+                _ => rng.weight(),
+            };
+        }
+        let (rp, cp) = padded(rows, cols);
+        let mut x = [0i16; MAXW];
+        for v in x.iter_mut().take(cols) {
+            *v = match (extreme, mixed, rng.next() % 3) {
+                (true, _, 0) => 32767,
+                (true, _, _) => -32767,
+                (false, true, 0) => 32767,
+                (false, true, 1) => -32767,
+                _ => rng.code(),
+            };
+        }
+        let x = &x[..cp];
+        for offset in [0usize, 1, 2] {
+            let p = &mut packed[offset..offset + rp * cp];
+            for j in 0..rp {
+                for i in 0..cp {
+                    let v = if j < rows && i < cols {
+                        w[j * cols + i]
+                    } else {
+                        0
+                    };
+                    p[packed_index(j, i, cp)] = v as u8;
+                }
+            }
+            let p = &packed[offset..offset + rp * cp];
+            let mut dsp = [i32::MIN; MAXW];
+            let mut blocks = [i32::MIN; MAXW];
+            let mut port = [i32::MIN; MAXW];
+            kernel::dot_rows(p, x, &mut dsp[..rp]);
+            for (k, out) in blocks[..rp].chunks_mut(6).enumerate() {
+                let start = k * 6 * cp;
+                kernel::dot_rows(&p[start..start + out.len() * cp], x, out);
+            }
+            portable_dot_rows(p, x, &mut port[..rp]);
+            for j in 0..rp {
+                let reference: i64 = if j < rows {
+                    (0..cols)
+                        .map(|i| w[j * cols + i] as i64 * x[i] as i64)
+                        .sum()
+                } else {
+                    0
+                };
+                if dsp[j] as i64 != reference {
+                    mismatch("dot_rows vs i64", case, rows, cols, offset, j);
+                }
+                if blocks[j] != dsp[j] {
+                    mismatch("blocks of 6 rows", case, rows, cols, offset, j);
+                }
+                if port[j] != dsp[j] {
+                    mismatch("portable", case, rows, cols, offset, j);
+                }
+            }
+            passed += 1;
+        }
+    }
+    // Outside the clean contract (the portable path, same integers): an odd `out`, and 6 columns
+    // (not a multiple of 4).
+    let x = [3i16, -32767, 32767, 9, 1, -2, 7, 5];
+    let p = [130u8; 16];
+    let (mut a, mut b) = ([0i32; 1], [0i32; 1]);
+    kernel::dot_rows(&p, &x, &mut a);
+    portable_dot_rows(&p, &x, &mut b);
+    if a != b {
+        println!("kerneltest: MISMATCH odd out: {} vs {}", a[0], b[0]);
+        out::exit(1);
+    }
+    let (mut a, mut b) = ([0i32; 2], [0i32; 2]);
+    kernel::dot_rows(&p[..12], &x[..6], &mut a);
+    portable_dot_rows(&p[..12], &x[..6], &mut b);
+    if a != b {
+        println!("kerneltest: MISMATCH 6 columns: {:?} vs {:?}", a, b);
+        out::exit(1);
+    }
+    passed += 2;
+    println!("kerneltest: {} passed, 0 failed", passed);
+    out::exit(0)
+}
