@@ -102,7 +102,7 @@ const _: () = assert!(GROUPS == 32, "concat_groups! writes 32 groups");
 
 /// `SMMULR`: ⌊(a·b + 2³¹)/2³²⌋, the rounded high word of the signed product.
 #[inline(always)]
-pub fn smmulr(a: i32, b: i32) -> i32 {
+pub(crate) fn smmulr(a: i32, b: i32) -> i32 {
     let r: i32;
     // SAFETY: register-only instruction, no memory, no stack, no flags.
     unsafe {

@@ -115,6 +115,32 @@ pub const fn multiply_by_quantized_multiplier(x: i32, m: i32, shift: i32) -> i32
     )
 }
 
+/// [`multiply_by_quantized_multiplier`]`(a, m, −e)` in one rounding high multiply and one
+/// rounding shift, for |a| < 2³⁰, 0 ≤ m and 0 ≤ e ≤ 31 (the hidden layers of real files;
+/// [`QuantizedActor`](super::quantized::QuantizedActor) checks the conditions per layer when it
+/// loads a file, not per row). Outside that domain the result is some integer (no panic).
+///
+/// Why it is the same integer: with q = SRDHM(a, m) = ⌊(a·m + 2³⁰)/2³¹⌋ = ⌊(2a·m + 2³¹)/2³²⌋
+/// (TFLite's nudges give exactly this floor for both signs; on the M4 one `SMMULR`), e = 0 is q
+/// itself, and for e ≥ 1 the ties-away-from-zero shift is ⌊(q + 2^(e−1) − [q < 0])/2^e⌋;
+/// [a < 0] may stand for [q < 0]: they differ only when q = 0, where both give 0. So the result
+/// is ⌊(q − [a < 0]·[e ≥ 1] + ⌊2^e/2⌋)/2^e⌋, computed without branches. No step overflows:
+/// |q| < 2³⁰.
+#[inline(always)]
+pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
+    let a2 = a.wrapping_mul(2);
+    #[cfg(veer_dsp)]
+    let q = super::dsp::smmulr(a2, m);
+    #[cfg(not(veer_dsp))]
+    let q = ((i64::from(a2) * i64::from(m) + (1 << 31)) >> 32) as i32;
+    let e = e & 31;
+    let half = (1u32 << e) >> 1;
+    // −1 when e ≥ 1 (half in 1 ..= 2³⁰, so −half has its top bit set), else 0.
+    let e_pos = (half.wrapping_neg() as i32) >> 31;
+    let v = q.wrapping_add((a >> 31) & e_pos);
+    v.wrapping_add(half as i32) >> e
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -275,5 +301,61 @@ mod tests {
             multiply_by_quantized_multiplier(i32::MAX, i32::MAX, 0),
             i32::MAX - 1
         );
+    }
+
+    #[test]
+    fn fast_requantization_equals_tflite_on_its_domain() {
+        let mut rng = Lcg(21);
+        let check = |a: i32, m: i32, e: u32| {
+            let want = multiply_by_quantized_multiplier(a, m, -(e as i32));
+            assert_eq!(requantize_fast(a, m, e), want, "a {a} m {m} e {e}");
+            assert_eq!(
+                want,
+                requantize_reference(a, m, -(e as i32)),
+                "a {a} m {m} e {e}"
+            );
+        };
+        let lim = (1 << 30) - 1;
+        for e in 0..=31u32 {
+            for m in [0, 1 << 30, (1 << 30) + 1, i32::MAX, i32::MAX - 1, 3 << 29] {
+                for a in [
+                    0,
+                    1,
+                    -1,
+                    2,
+                    -2,
+                    3,
+                    -3,
+                    lim,
+                    -lim,
+                    1 << 20,
+                    -(1 << 20),
+                    1 << 29,
+                ] {
+                    check(a, m, e);
+                }
+                // Ties of the shift: high = ±k·2^(e−1) exactly (m = 2³⁰ halves a).
+                for k in [1, 3, 5] {
+                    let t = (k as i64) << e;
+                    if e > 0 && t < i64::from(lim) {
+                        check(t as i32, 1 << 30, e);
+                        check(-t as i32, 1 << 30, e);
+                        check(t as i32 + 1, 1 << 30, e);
+                        check(-t as i32 - 1, 1 << 30, e);
+                    }
+                }
+            }
+        }
+        for _ in 0..200_000 {
+            let a = ((rng.next() << 1) as i32) >> (2 + rng.next() % 28);
+            let m = if rng.next() % 50 == 0 {
+                0
+            } else {
+                (1 << 30) + (rng.next() % (1 << 30)) as i32
+            };
+            let e = rng.next() % 32;
+            check(a, m, e);
+            check(a & !((1 << e.saturating_sub(1)) - 1), 1 << 30, e);
+        }
     }
 }

@@ -53,8 +53,6 @@ pub const HIDDEN_ZERO_POINT: i32 = -ACT_MAX;
 pub const ACT_MAX: i32 = 32767;
 /// Header length.
 pub const HEADER_LEN: usize = 40;
-/// Rows per block of accumulators on the stack (keeps scratch small; any even number works).
-const BLOCK_ROWS: usize = 16;
 
 /// How a layer's accumulators become its output.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -428,19 +426,70 @@ pub fn write(
 
 /// The int8 actor over a parsed `VEERQACT` file.
 ///
-/// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers of
-/// [`MAX_WIDTH`] and 16 accumulators, about 1.1 KiB with its frame.
+/// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers and one i32
+/// accumulator buffer of [`MAX_WIDTH`] entries, about 2 KiB with its frame (2.5 KiB on the M4 with
+/// the DSP kernel's input buffer).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
+    /// Per hidden layer: [`kernel::requantize_fast`] gives the reference's integers for every
+    /// input (checked once in [`from_bytes`](QuantizedActor::from_bytes), not per row).
+    fast: [bool; MAX_LAYERS],
+}
+
+/// The i32 of four little-endian bytes (0 for any other length).
+fn le(w: &[u8]) -> i32 {
+    match w {
+        &[a, b, c, d] => i32::from_le_bytes([a, b, c, d]),
+        _ => 0,
+    }
+}
+
+/// Whether [`kernel::requantize_fast`] applies to hidden layer `layer` for every input: every
+/// shift in −31 ..= 0 and, for every row, |b_j| + 32767·Σᵢ|w_ji| < 2³⁰ (so neither the bias
+/// add saturates nor 2·acc overflows, whatever the activation codes in [−32767, 32767]).
+fn fast_applies(layer: &QuantizedLayer<'_>) -> bool {
+    let Requant::Hidden { shift, .. } = layer.requant else {
+        return false;
+    };
+    let cp = padded(layer.rows, layer.cols).1;
+    let shifts_ok = shift
+        .chunks_exact(4)
+        .take(layer.rows)
+        .all(|s| (-31..=0).contains(&le(s)));
+    if cp == 0 || !shifts_ok {
+        return false;
+    }
+    let limit = 1u64 << 30;
+    layer
+        .packed
+        .chunks_exact(2 * cp)
+        .enumerate()
+        .all(|(p, pair)| {
+            let mut l1 = [0u64; 2];
+            for t in pair.chunks_exact(8) {
+                for (k, w) in t.iter().enumerate() {
+                    if let Some(s) = l1.get_mut(k / 4) {
+                        *s += u64::from((*w as i8).unsigned_abs());
+                    }
+                }
+            }
+            l1.iter().enumerate().all(|(k, s)| {
+                let bias = u64::from(layer.bias(2 * p + k).unsigned_abs());
+                bias + s * (ACT_MAX as u64) < limit
+            })
+        })
 }
 
 impl<'a> QuantizedActor<'a> {
     /// An actor from the bytes of a `VEERQACT` file.
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, Error> {
-        Ok(QuantizedActor {
-            weights: QuantizedWeights::parse(bytes)?,
-        })
+        let weights = QuantizedWeights::parse(bytes)?;
+        let mut fast = [false; MAX_LAYERS];
+        for (l, f) in fast.iter_mut().enumerate() {
+            *f = weights.layer(l).is_some_and(|layer| fast_applies(&layer));
+        }
+        Ok(QuantizedActor { weights, fast })
     }
 
     /// The parsed file.
@@ -471,51 +520,74 @@ impl<'a> QuantizedActor<'a> {
     pub fn forward(&self, obs: &[f32], out: &mut [f32]) -> Result<(), Error> {
         let mut a = [0i16; MAX_WIDTH];
         let mut b = [0i16; MAX_WIDTH];
+        let mut acc = [0i32; MAX_WIDTH];
         self.quantize_input(obs, &mut a)?;
         for l in 0..self.weights.layers() {
             let layer = self.weights.layer(l).ok_or(Error::BadShape)?;
             let (rp, cp) = padded(layer.rows, layer.cols);
             let x = a.get(..cp).ok_or(Error::BadShape)?;
-            let tile_row = 2 * cp;
-            let mut j0 = 0;
-            for packed in layer.packed.chunks(BLOCK_ROWS / 2 * tile_row) {
-                let n = packed.len() / cp;
-                let mut acc = [0i32; BLOCK_ROWS];
-                let acc = acc.get_mut(..n).ok_or(Error::BadShape)?;
-                kernel::dot_rows(packed, x, acc);
-                for (k, s) in acc.iter().enumerate() {
-                    let j = j0 + k;
-                    let s = s.saturating_add(layer.bias(j));
-                    match layer.requant {
-                        Requant::Hidden { multiplier, shift } => {
-                            let m = i32::from_le_bytes(word(multiplier, j));
-                            let sh = i32::from_le_bytes(word(shift, j));
-                            let y = kernel::multiply_by_quantized_multiplier(s, m, sh)
-                                .saturating_add(HIDDEN_ZERO_POINT)
-                                .clamp(-ACT_MAX, ACT_MAX);
-                            if let Some(dst) = b.get_mut(j) {
-                                *dst = if j < layer.rows { y as i16 } else { 0 };
-                            }
+            let acc = acc.get_mut(..rp).ok_or(Error::BadShape)?;
+            // The whole layer in one kernel call.
+            kernel::dot_rows(layer.packed, x, acc);
+            let rows = layer.rows;
+            match layer.requant {
+                Requant::Hidden { multiplier, shift } => {
+                    let dst = b.get_mut(..rows).ok_or(Error::BadShape)?;
+                    let words = |w: &'a [u8]| w.chunks_exact(4);
+                    let terms = dst
+                        .iter_mut()
+                        .zip(acc.iter())
+                        .zip(words(layer.bias))
+                        .zip(words(multiplier))
+                        .zip(words(shift));
+                    if self.fast.get(l).copied().unwrap_or(false) {
+                        // No saturation and no overflow on this layer (`fast_applies`).
+                        for ((((d, s), bias), m), sh) in terms {
+                            let y = kernel::requantize_fast(
+                                s.wrapping_add(le(bias)),
+                                le(m),
+                                le(sh).unsigned_abs(),
+                            );
+                            *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
                         }
-                        Requant::Output { scale } => {
-                            if let Some(o) = out.get_mut(j) {
-                                let s_j = f32::from_le_bytes(word(scale, j));
-                                *o = libm::tanhf(s as f32 * s_j);
-                            }
+                    } else {
+                        for ((((d, s), bias), m), sh) in terms {
+                            let y = kernel::multiply_by_quantized_multiplier(
+                                s.saturating_add(le(bias)),
+                                le(m),
+                                le(sh),
+                            );
+                            *d =
+                                y.saturating_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
                         }
                     }
+                    // Padding rows, and the next layer's padding columns, read zeros.
+                    if let Some(pad) = b.get_mut(rows..padded(0, rp).1) {
+                        pad.fill(0);
+                    }
                 }
-                j0 += n;
-            }
-            // The next layer's padding columns read zeros.
-            let next_cols = padded(0, rp).1;
-            if let Some(pad) = b.get_mut(rp..next_cols) {
-                pad.fill(0);
+                Requant::Output { scale } => {
+                    for (((o, s), bias), s_j) in out
+                        .iter_mut()
+                        .zip(acc.iter())
+                        .zip(words4(layer.bias))
+                        .zip(words4(scale))
+                        .take(rows)
+                    {
+                        let s = s.saturating_add(le(bias));
+                        *o = libm::tanhf(s as f32 * f32::from_bits(le(s_j) as u32));
+                    }
+                }
             }
             core::mem::swap(&mut a, &mut b);
         }
         Ok(())
     }
+}
+
+/// Consecutive little-endian words of `b`.
+fn words4(b: &[u8]) -> core::slice::ChunksExact<'_, u8> {
+    b.chunks_exact(4)
 }
 
 impl Policy for QuantizedActor<'_> {
@@ -671,6 +743,65 @@ mod tests {
                 let want = reference_forward(&net, &obs);
                 assert_eq!(out.map(f32::to_bits), want.map(f32::to_bits), "{widths:?}");
             }
+        }
+    }
+
+    #[test]
+    fn fast_requantization_path_equals_the_reference_path() {
+        for (seed, widths) in [
+            (11, &[20u16, 128, 128, 2][..]),
+            (12, &[21, 256, 64, 2][..]),
+            (13, &[9, 4, 6, 3, 2][..]),
+        ] {
+            let net = random_net(widths, seed);
+            let actor = QuantizedActor::from_bytes(&net.bytes).unwrap();
+            // The random nets are inside the fast path's domain on every hidden layer.
+            let hidden = widths.len() - 2;
+            assert!(actor.fast[..hidden].iter().all(|&f| f), "{widths:?}");
+            let slow = QuantizedActor {
+                fast: [false; MAX_LAYERS],
+                ..actor
+            };
+            let mut rng = Lcg(seed + 7);
+            for k in 0..300 {
+                // Large inputs too: codes clamped at ±32767.
+                let gain = if k % 3 == 0 { 1e4 } else { 30.0 };
+                let obs: Vec<f32> = (0..widths[0]).map(|_| gain * rng.unit()).collect();
+                let (mut y, mut z) = ([0.0; 2], [0.0; 2]);
+                actor.forward(&obs, &mut y).unwrap();
+                slow.forward(&obs, &mut z).unwrap();
+                assert_eq!(y.map(f32::to_bits), z.map(f32::to_bits), "{widths:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_requantization_is_refused_outside_its_domain() {
+        let widths = [20u16, 128, 128, 2];
+        let mut net = random_net(&widths, 14);
+        // A bias of 2³⁰ on layer 0 and a positive shift on layer 1.
+        net.bias[0][5] = 1 << 30;
+        net.requant[1][7].1 = 1;
+        let params: Vec<LayerParams> = (0..3)
+            .map(|l| LayerParams {
+                weights: &net.weights[l],
+                bias: &net.bias[l],
+                requant: &net.requant[l],
+                scale: if l == 2 { &net.scale } else { &[] },
+            })
+            .collect();
+        let mut bytes = std::vec![0; file_len(&widths)];
+        write("test", &widths, &net.input_scales, &params, &mut bytes).unwrap();
+        let actor = QuantizedActor::from_bytes(&bytes).unwrap();
+        assert_eq!(actor.fast[..2], [false, false]);
+        // The shipped actor is inside the domain.
+        let shipped = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../data/point-mass.actor.q8"
+        ));
+        if let Ok(b) = shipped {
+            let q = QuantizedActor::from_bytes(&b).unwrap();
+            assert_eq!(q.fast[..2], [true, true]);
         }
     }
 
