@@ -533,24 +533,16 @@ impl<'a> QuantizedActor<'a> {
             match layer.requant {
                 Requant::Hidden { multiplier, shift } => {
                     let dst = b.get_mut(..rows).ok_or(Error::BadShape)?;
-                    let words = |w: &'a [u8]| w.chunks_exact(4);
-                    let terms = dst
-                        .iter_mut()
-                        .zip(acc.iter())
-                        .zip(words(layer.bias))
-                        .zip(words(multiplier))
-                        .zip(words(shift));
                     if self.fast.get(l).copied().unwrap_or(false) {
                         // No saturation and no overflow on this layer (`fast_applies`).
-                        for ((((d, s), bias), m), sh) in terms {
-                            let y = kernel::requantize_fast(
-                                s.wrapping_add(le(bias)),
-                                le(m),
-                                le(sh).unsigned_abs(),
-                            );
-                            *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
-                        }
+                        requantize_fast_rows(acc, layer.bias, multiplier, shift, dst);
                     } else {
+                        let terms = dst
+                            .iter_mut()
+                            .zip(acc.iter())
+                            .zip(words4(layer.bias))
+                            .zip(words4(multiplier))
+                            .zip(words4(shift));
                         for ((((d, s), bias), m), sh) in terms {
                             let y = kernel::multiply_by_quantized_multiplier(
                                 s.saturating_add(le(bias)),
@@ -582,6 +574,32 @@ impl<'a> QuantizedActor<'a> {
             core::mem::swap(&mut a, &mut b);
         }
         Ok(())
+    }
+}
+
+/// A hidden layer's requantization on its fast path (every shift in −31 ..= 0, |acc + b| < 2³⁰:
+/// see [`fast_applies`]): dst_j = clamp([`kernel::requantize_fast`](acc_j + b_j, M_j, −shift_j)
+/// − 32767, ±32767) for as many rows as every slice holds. On the M4 one inline-assembly loop
+/// (`dsp::requantize_rows`), elsewhere this Rust loop; the same integers.
+fn requantize_fast_rows(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &mut [i16],
+) {
+    #[cfg(veer_dsp)]
+    super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(not(veer_dsp))]
+    for ((((d, s), b), m), sh) in dst
+        .iter_mut()
+        .zip(acc)
+        .zip(words4(bias))
+        .zip(words4(multiplier))
+        .zip(words4(shift))
+    {
+        let y = kernel::requantize_fast(s.wrapping_add(le(b)), le(m), le(sh).unsigned_abs());
+        *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
     }
 }
 
