@@ -122,9 +122,9 @@ pub const fn multiply_by_quantized_multiplier(x: i32, m: i32, shift: i32) -> i32
 ///
 /// Why it is the same integer: with q = SRDHM(a, m) = ⌊(a·m + 2³⁰)/2³¹⌋ = ⌊(2a·m + 2³¹)/2³²⌋
 /// (TFLite's nudges give exactly this floor for both signs; on the M4 one `SMMULR`), e = 0 is q
-/// itself, and for e ≥ 1 the ties-away-from-zero shift is ⌊(q + 2^(e−1) − [q < 0])/2^e⌋;
-/// [a < 0] may stand for [q < 0]: they differ only when q = 0, where both give 0. So the result
-/// is ⌊(q − [a < 0]·[e ≥ 1] + ⌊2^e/2⌋)/2^e⌋, computed without branches. No step overflows:
+/// itself, and for e ≥ 1 the ties-away-from-zero shift is ⌊(q + 2^(e−1) − 𝟙(q < 0))/2^e⌋;
+/// 𝟙(a < 0) may stand for 𝟙(q < 0): they differ only when q = 0, where both give 0. So the result
+/// is ⌊(q − 𝟙(a < 0)·𝟙(e ≥ 1) + ⌊2^e/2⌋)/2^e⌋, computed without branches. No step overflows:
 /// |q| < 2³⁰.
 #[inline(always)]
 pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {

@@ -427,8 +427,8 @@ pub fn write(
 /// The int8 actor over a parsed `VEERQACT` file.
 ///
 /// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers and one i32
-/// accumulator buffer of [`MAX_WIDTH`] entries, about 2 KiB with its frame (2.5 KiB on the M4 with
-/// the DSP kernel's input buffer).
+/// accumulator buffer of [`MAX_WIDTH`] entries (2 KiB) plus frames; 3.4 KiB measured on the
+/// Cortex-M4 with the DSP kernel's 512-byte input-pair buffer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
@@ -578,8 +578,8 @@ impl<'a> QuantizedActor<'a> {
 }
 
 /// A hidden layer's requantization on its fast path (every shift in −31 ..= 0, |acc + b| < 2³⁰:
-/// see [`fast_applies`]): dst_j = clamp([`kernel::requantize_fast`](acc_j + b_j, M_j, −shift_j)
-/// − 32767, ±32767) for as many rows as every slice holds. On the M4 one inline-assembly loop
+/// see [`fast_applies`]): dst_j = clamp(`requantize_fast`(acc_j + b_j, M_j, −shift_j) − 32767,
+/// ±32767) ([`kernel::requantize_fast`]) for as many rows as every slice holds. On the M4 one inline-assembly loop
 /// (`dsp::requantize_rows`), elsewhere this Rust loop; the same integers.
 fn requantize_fast_rows(
     acc: &[i32],
