@@ -23,7 +23,7 @@
 //! the clean ones of the contract.
 #![allow(unsafe_code)]
 
-use super::weights::MAX_WIDTH;
+use super::quantized::MAX_WIDTH;
 use core::arch::asm;
 
 /// One two-chunk group: weights (W₀, W₁, W₀′, W₁′) → r4, r5, r8, r9; (A, B, A′, B′) →
@@ -92,8 +92,8 @@ macro_rules! concat_groups {
         )
     };
 }
-/// Two-chunk groups in the unrolled chain: covers [`MAX_WIDTH`] columns.
-const GROUPS: usize = MAX_WIDTH / 8;
+/// Two-chunk groups in the unrolled chain: covers 256 columns, twice [`MAX_WIDTH`].
+const GROUPS: usize = 32;
 /// Bytes of machine code per group: 18 instructions, all 32-bit encodings (`LDM.W` forced;
 /// `SXTB16` and `SMLAD` have no 16-bit encoding).
 const GROUP_BYTES: usize = 72;
@@ -121,7 +121,7 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     let chunks = cols / 4;
     if cols % 4 != 0
         || chunks == 0
-        || chunks > 2 * GROUPS
+        || cols > MAX_WIDTH
         || packed.as_ptr() as usize % 4 != 0
         || out.len() % 2 != 0
     {
@@ -159,7 +159,7 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     ];
     // SAFETY: memory reads: the weights from `w` up to `w_end` (pairs·8·chunks bytes, checked
     // ≤ packed.len() above, 4-byte aligned as LDM needs: checked above), for every pair the
-    // 2·chunks words of `xp` (chunks ≤ 2·GROUPS = MAX_WIDTH/4, so within its MAX_WIDTH/2 words;
+    // 2·chunks words of `xp` (chunks ≤ MAX_WIDTH/4 ≤ 2·GROUPS, so within its MAX_WIDTH/2 words;
     // u32-aligned) and `params` (aligned u32 array). Memory writes: 2·pairs i32 of `out`
     // (pairs ≤ out.len()/2; i32-aligned) and words 3..=5 of `params`. The jump targets are
     // labels of this block: the chain entry lies `gbytes` = 72·⌊chunks/2⌋ ≤ 72·GROUPS bytes

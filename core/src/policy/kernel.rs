@@ -16,10 +16,10 @@
 //!
 //! ## Invariants of [`dot_rows`]
 //! Activations are i16 codes in [−32767, 32767] and weights in [−127, 127]; with at most
-//! [`MAX_WIDTH`](super::weights::MAX_WIDTH) = 256 columns |Σ wx| ≤ 256·127·32767 < 2³⁰, so every
+//! [`MAX_WIDTH`](super::quantized::MAX_WIDTH) = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
 //! partial sum fits an i32.
 
-use super::weights::MAX_WIDTH;
+use super::quantized::MAX_WIDTH;
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
@@ -185,7 +185,7 @@ mod tests {
         let mut rng = Lcg(7);
         for case in 0..300 {
             let rows = 1 + (rng.next() % 130) as usize;
-            let cols = 1 + (rng.next() % 256) as usize;
+            let cols = 1 + (rng.next() % 128) as usize;
             // Every fifth case at the extremes: the largest |Σ wx| the invariants allow.
             let extreme = case % 5 == 0;
             let w: Vec<i8> = (0..rows * cols)

@@ -38,13 +38,16 @@
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
 use super::kernel::{self, packed_index, padded};
-use super::weights::{MAX_LAYERS, MAX_WIDTH, NAME_LEN};
+use super::weights::{MAX_LAYERS, NAME_LEN};
 use super::Policy;
 use crate::error::Error;
 use crate::state::Action;
 
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"VEERQACT";
+/// Widest layer of an int8 actor (the paper's 128; the f32 format allows 256). It sizes the
+/// scratch buffers on the stack, the microcontroller's budget: 3 × 128 codes and accumulators.
+pub const MAX_WIDTH: usize = 128;
 /// Format version this build reads and writes.
 pub const VERSION: u16 = 1;
 /// Zero point of every hidden activation (real 0 ↔ code −32767).
@@ -427,8 +430,8 @@ pub fn write(
 /// The int8 actor over a parsed `VEERQACT` file.
 ///
 /// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers and one i32
-/// accumulator buffer of [`MAX_WIDTH`] entries (2 KiB) plus frames; 3.4 KiB measured on the
-/// Cortex-M4 with the DSP kernel's 512-byte input-pair buffer.
+/// accumulator buffer of [`MAX_WIDTH`] entries (1 KiB) plus frames, and on the Cortex-M4 the DSP
+/// kernel's 256-byte input-pair buffer (measured: `firmware-sim/firmware/README.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
@@ -768,7 +771,7 @@ mod tests {
     fn fast_requantization_path_equals_the_reference_path() {
         for (seed, widths) in [
             (11, &[20u16, 128, 128, 2][..]),
-            (12, &[21, 256, 64, 2][..]),
+            (12, &[21, 128, 64, 2][..]),
             (13, &[9, 4, 6, 3, 2][..]),
         ] {
             let net = random_net(widths, seed);
@@ -904,6 +907,28 @@ mod tests {
             actor.forward(&obs, &mut out),
             Err(Error::NonFinite(_))
         ));
+    }
+
+    #[test]
+    fn layers_wider_than_the_int8_budget_are_refused() {
+        let mut out = std::vec![0u8; 1 << 20];
+        let w = std::vec![0i8; 129 * 2];
+        let h = LayerParams {
+            weights: &w,
+            bias: &[0; 129],
+            requant: &[(1 << 30, -1); 129],
+            scale: &[],
+        };
+        let o = LayerParams {
+            weights: &std::vec![0i8; 2 * 129],
+            bias: &[0, 0],
+            requant: &[],
+            scale: &[1.0, 1.0],
+        };
+        assert_eq!(
+            write("x", &[2, 129, 2], &[1.0, 1.0], &[h, o], &mut out),
+            Err(Error::BadShape)
+        );
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The DSP kernel against the portable kernel and an i64 reference, on the target.
 //!
-//! 400 random shapes (rows 1..=256, columns 1..=256; every fifth case at the extremes: weights
+//! 400 random shapes (rows 1..=256, columns 1..=128; every fifth case at the extremes: weights
 //! ±127 and inputs ±32767, the largest |Σ wx| the contract allows, and every fifth of the others
 //! mixing ±32767 into random inputs), each through `kernel::dot_rows` (the SMLAD kernel here),
 //! `dot_rows` on blocks of 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights,
@@ -61,7 +61,7 @@ fn main() -> ! {
     let mut passed = 0u32;
     for case in 0..400u32 {
         let rows = 1 + (rng.next() % 256) as usize;
-        let cols = 1 + (rng.next() % 256) as usize;
+        let cols = 1 + (rng.next() % 128) as usize;
         let extreme = case % 5 == 0;
         let mixed = case % 5 == 1;
         for v in w[..rows * cols].iter_mut() {
