@@ -496,11 +496,7 @@ impl Summary {
 
 /// The outcome as the tables write it.
 pub fn outcome_name(o: Outcome) -> &'static str {
-    match o {
-        Outcome::Collision => "collision",
-        Outcome::Passed => "passed",
-        Outcome::TimeCap => "time-cap",
-    }
+    crate::lines::outcome_name(o)
 }
 
 /// The per-scenario table as CSV: `scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps`.

@@ -11,6 +11,8 @@
 //! - [`rng`]: ChaCha8 streams per scenario and Box–Muller Gaussians, bit-identical on x86_64 and
 //!   thumbv7em.
 //! - [`embedded`]: the shipped actor and validation set as bytes.
+//! - [`lines`]: the closed-loop cross-check (the first scenarios of a VEERSCEN file under four
+//!   sensors, one line each), printed by the firmware's `closedloop` and `veer-sim firmware-lines`.
 //!
 //! With the default `std` feature:
 //! - [`host`]: actor and scenario files (through veer-train's readers), batches on threads,
@@ -24,6 +26,7 @@
 
 pub mod closed_loop;
 pub mod embedded;
+pub mod lines;
 pub mod rng;
 pub mod sensor;
 

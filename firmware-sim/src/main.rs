@@ -28,6 +28,19 @@ enum Command {
     Sweep(SweepArgs),
     /// Run a model open loop (fixed inputs, turning circle or zig-zag); CSV t,x,y,psi,u,v,r.
     Maneuver(ManeuverArgs),
+    /// What the firmware's `closedloop` binary must print: the first scenarios of the embedded
+    /// validation set, noiseless and under each noise model, one line each (veer_sim::lines).
+    FirmwareLines(FirmwareLinesArgs),
+}
+
+#[derive(Args, Debug)]
+struct FirmwareLinesArgs {
+    /// Actor file (the firmware's VEER_ACTOR_Q8) [default: the embedded actor].
+    #[arg(long, value_name = "FILE")]
+    actor: Option<PathBuf>,
+    /// Scenarios (the first N records of data/point-mass.val).
+    #[arg(long, value_name = "N", default_value_t = veer_sim::lines::SCENARIOS)]
+    limit: usize,
 }
 
 /// The actor and scenarios of `run` and `sweep`.
@@ -504,10 +517,33 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
     Ok(())
 }
 
+fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), String> {
+    let actor = match &a.actor {
+        Some(p) => fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        None => veer_sim::embedded::ACTOR
+            .ok_or("this build has no embedded actor; pass --actor FILE")?
+            .1
+            .to_vec(),
+    };
+    let mut text = String::new();
+    veer_sim::lines::write_lines(
+        &actor,
+        veer_sim::embedded::VALIDATION,
+        a.limit,
+        &mut text,
+        |_| {},
+    )
+    .map_err(|e| e.to_string())?;
+    io::stdout()
+        .write_all(text.as_bytes())
+        .map_err(|e| format!("cannot write: {e}"))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Maneuver(a)) => maneuver_cmd(a),
+        Some(Command::FirmwareLines(a)) => firmware_lines_cmd(a),
         Some(Command::Run(a)) => run_cmd(a).map_err(|e| e.to_string()),
         Some(Command::Sweep(a)) => sweep_cmd(a).map_err(|e| e.to_string()),
         None => default_cmd().map_err(|e| e.to_string()),

@@ -3,25 +3,20 @@
 //! A file is a 96-byte [`Header`] followed by fixed-size little-endian [`Record`]s of
 //! [`RECORD_LEN`] bytes. Record i of a pool is a pure function of (seed, i), see
 //! [`super::generator`].
+//!
+//! The byte-level encoding and decoding (header fields, CRC, records) is veer-core's
+//! [`veer_core::scenario_file`], which the firmware uses too; this module adds the file-level
+//! checks (kind, model, record size, grid), the model and kind enums and the error messages.
 
 use crate::model::ModelKind;
 use std::path::PathBuf;
-use veer_core::obstacle::Obstacle;
 use veer_core::preset::{Interval, Preset};
 use veer_core::risk::Grid;
-use veer_core::scenario::{Scenario, MAX_OBSTACLES};
-use veer_core::state::State;
 
-/// The first 8 bytes of every veer scenario file.
-pub const MAGIC: [u8; 8] = *b"VEERSCEN";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
-/// Header length, bytes.
-pub const HEADER_LEN: usize = 96;
-/// Record length, bytes.
-pub const RECORD_LEN: usize = 60;
-/// Length of the NUL-padded model name field.
-pub const MODEL_NAME_LEN: usize = 16;
+use veer_core::scenario_file::{FileError, RawHeader};
+pub use veer_core::scenario_file::{
+    Record, FORMAT_VERSION, HEADER_LEN, MAGIC, MODEL_NAME_LEN, RECORD_LEN,
+};
 
 /// What a scenario file holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -156,6 +151,25 @@ pub enum FormatError {
     },
 }
 
+impl From<FileError> for FormatError {
+    fn from(e: FileError) -> Self {
+        match e {
+            FileError::TruncatedHeader { len } => FormatError::TruncatedHeader { len: len as u64 },
+            FileError::BadMagic { found } => FormatError::BadMagic { found },
+            FileError::UnsupportedVersion { found } => FormatError::UnsupportedVersion { found },
+            FileError::HeaderChecksum { stored, computed } => {
+                FormatError::HeaderChecksum { stored, computed }
+            }
+            FileError::ShortRecord { index, .. }
+            | FileError::ObstacleCount { index, .. }
+            | FileError::Hits { index, .. } => FormatError::BadRecord {
+                index,
+                reason: e.to_string(),
+            },
+        }
+    }
+}
+
 /// The file header (96 bytes, little-endian; docs/formats.md has the byte layout).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Header {
@@ -232,101 +246,67 @@ impl Header {
 
     /// The 96 header bytes, CRC included.
     pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
-        let mut b = [0u8; HEADER_LEN];
-        b[0..8].copy_from_slice(&MAGIC);
-        b[8..10].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
-        b[10] = self.kind as u8;
-        let name = self.model.name().as_bytes();
-        b[12..12 + name.len()].copy_from_slice(name);
-        let f32s = [self.dt, self.t_lim, self.r_coll];
-        for (i, v) in f32s.iter().enumerate() {
-            b[28 + 4 * i..32 + 4 * i].copy_from_slice(&v.to_le_bytes());
+        RawHeader {
+            kind: self.kind as u8,
+            model: RawHeader::model_field(self.model.name()),
+            dt: self.dt,
+            t_lim: self.t_lim,
+            r_coll: self.r_coll,
+            grid_u: self.grid_u,
+            grid_r: self.grid_r,
+            ranges: [
+                self.u0.lo,
+                self.u0.hi,
+                self.r0.lo,
+                self.r0.hi,
+                self.obstacle_speed.lo,
+                self.obstacle_speed.hi,
+            ],
+            seed: self.seed,
+            record_len: RECORD_LEN as u16,
+            generator: self.generator,
+            count: self.count,
         }
-        b[40..42].copy_from_slice(&self.grid_u.to_le_bytes());
-        b[42..44].copy_from_slice(&self.grid_r.to_le_bytes());
-        let ranges = [
-            self.u0.lo,
-            self.u0.hi,
-            self.r0.lo,
-            self.r0.hi,
-            self.obstacle_speed.lo,
-            self.obstacle_speed.hi,
-        ];
-        for (i, v) in ranges.iter().enumerate() {
-            b[44 + 4 * i..48 + 4 * i].copy_from_slice(&v.to_le_bytes());
-        }
-        b[68..76].copy_from_slice(&self.seed.to_le_bytes());
-        b[76..78].copy_from_slice(&(RECORD_LEN as u16).to_le_bytes());
-        b[78..80].copy_from_slice(&self.generator.to_le_bytes());
-        b[80..88].copy_from_slice(&self.count.to_le_bytes());
-        let crc = crc32fast::hash(&b[..92]);
-        b[92..96].copy_from_slice(&crc.to_le_bytes());
-        b
+        .to_bytes()
     }
 
-    /// Parses and checks a header: length, magic, version, CRC, kind, model, record size, grid.
+    /// Parses and checks a header: length, magic, version, CRC (veer-core's
+    /// [`RawHeader::decode`]), then kind, model, record size, grid.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FormatError> {
-        if bytes.len() < HEADER_LEN {
-            // A short file that does not even start with the magic is not ours at all.
-            let n = bytes.len().min(8);
-            if bytes[..n] != MAGIC[..n] {
-                let mut found = [0u8; 8];
-                found[..n].copy_from_slice(&bytes[..n]);
-                return Err(FormatError::BadMagic { found });
-            }
-            return Err(FormatError::TruncatedHeader {
-                len: bytes.len() as u64,
-            });
-        }
-        let b = &bytes[..HEADER_LEN];
-        let found: [u8; 8] = b[0..8].try_into().expect("8 bytes");
-        if found != MAGIC {
-            return Err(FormatError::BadMagic { found });
-        }
-        let version = u16::from_le_bytes([b[8], b[9]]);
-        if version != FORMAT_VERSION {
-            return Err(FormatError::UnsupportedVersion { found: version });
-        }
-        let stored = u32::from_le_bytes(b[92..96].try_into().expect("4 bytes"));
-        let computed = crc32fast::hash(&b[..92]);
-        if stored != computed {
-            return Err(FormatError::HeaderChecksum { stored, computed });
-        }
-        let kind = FileKind::from_byte(b[10]).ok_or(FormatError::UnknownKind(b[10]))?;
-        let raw_name = &b[12..12 + MODEL_NAME_LEN];
-        let end = raw_name
+        let raw = RawHeader::decode(bytes)?;
+        let kind = FileKind::from_byte(raw.kind).ok_or(FormatError::UnknownKind(raw.kind))?;
+        let end = raw
+            .model
             .iter()
             .position(|&c| c == 0)
             .unwrap_or(MODEL_NAME_LEN);
-        let name = String::from_utf8_lossy(&raw_name[..end]).into_owned();
+        let name = String::from_utf8_lossy(&raw.model[..end]).into_owned();
         let model = ModelKind::from_name(&name).ok_or(FormatError::UnknownModel(name))?;
-        let f = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().expect("4 bytes"));
-        let u16_at = |o: usize| u16::from_le_bytes([b[o], b[o + 1]]);
-        let record = u16_at(76);
-        if usize::from(record) != RECORD_LEN {
-            return Err(FormatError::BadRecordSize(record));
+        if usize::from(raw.record_len) != RECORD_LEN {
+            return Err(FormatError::BadRecordSize(raw.record_len));
         }
-        let (grid_u, grid_r) = (u16_at(40), u16_at(42));
+        let (grid_u, grid_r) = (raw.grid_u, raw.grid_r);
         if grid_u == 0 || grid_r == 0 {
             return Err(FormatError::BadRecord {
                 index: 0,
                 reason: format!("header grid {grid_u}x{grid_r} is empty"),
             });
         }
+        let [u0_lo, u0_hi, r0_lo, r0_hi, s_lo, s_hi] = raw.ranges;
         Ok(Header {
             kind,
             model,
-            dt: f(28),
-            t_lim: f(32),
-            r_coll: f(36),
+            dt: raw.dt,
+            t_lim: raw.t_lim,
+            r_coll: raw.r_coll,
             grid_u,
             grid_r,
-            u0: Interval::new(f(44), f(48)),
-            r0: Interval::new(f(52), f(56)),
-            obstacle_speed: Interval::new(f(60), f(64)),
-            seed: u64::from_le_bytes(b[68..76].try_into().expect("8 bytes")),
-            generator: u16_at(78),
-            count: u64::from_le_bytes(b[80..88].try_into().expect("8 bytes")),
+            u0: Interval::new(u0_lo, u0_hi),
+            r0: Interval::new(r0_lo, r0_hi),
+            obstacle_speed: Interval::new(s_lo, s_hi),
+            seed: raw.seed,
+            generator: raw.generator,
+            count: raw.count,
         })
     }
 
@@ -361,102 +341,10 @@ impl Header {
     }
 }
 
-/// One scenario: the agent starts at the origin, heading 0, with (u₀, 0, r₀); 1 to 3 obstacles;
-/// its CR as `hits` of the header's grid cells. 60 bytes on disk.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Record {
-    /// Initial surge u₀, m/s.
-    pub u0: f32,
-    /// Initial yaw rate r₀, 1/s.
-    pub r0: f32,
-    /// Number of obstacles, 1..=3.
-    pub n_obst: u8,
-    /// Colliding grid actions (CR = hits / cells).
-    pub hits: u16,
-    /// The obstacles; slots past `n_obst` are all zero.
-    pub obstacles: [Obstacle; MAX_OBSTACLES],
-}
-
-impl Record {
-    /// The agent's initial state, (0, 0, 0, u₀, 0, r₀).
-    pub fn agent(&self) -> State {
-        State::new(0.0, 0.0, 0.0, self.u0, 0.0, self.r0)
-    }
-
-    /// The obstacles in use.
-    pub fn used_obstacles(&self) -> &[Obstacle] {
-        &self.obstacles[..usize::from(self.n_obst).min(MAX_OBSTACLES)]
-    }
-
-    /// The scenario, validated by veer-core.
-    pub fn scenario(&self) -> Result<Scenario, veer_core::Error> {
-        Scenario::new(self.agent(), self.used_obstacles())
-    }
-
-    /// CR = hits / cells.
-    pub fn cr(&self, cells: u32) -> f64 {
-        f64::from(self.hits) / f64::from(cells.max(1))
-    }
-
-    /// The 60 record bytes.
-    pub fn to_bytes(&self) -> [u8; RECORD_LEN] {
-        let mut b = [0u8; RECORD_LEN];
-        b[0..4].copy_from_slice(&self.u0.to_le_bytes());
-        b[4..8].copy_from_slice(&self.r0.to_le_bytes());
-        b[8] = self.n_obst;
-        b[10..12].copy_from_slice(&self.hits.to_le_bytes());
-        for (k, o) in self.obstacles.iter().enumerate() {
-            let o = if k < usize::from(self.n_obst) {
-                *o
-            } else {
-                Obstacle::default()
-            };
-            for (m, v) in [o.x, o.y, o.psi, o.speed].iter().enumerate() {
-                let at = 12 + 16 * k + 4 * m;
-                b[at..at + 4].copy_from_slice(&v.to_le_bytes());
-            }
-        }
-        b
-    }
-
-    /// Parses a record; `index` only labels errors. Checks 1 ≤ N_obst ≤ 3 and hits ≤ `cells`;
-    /// the scenario itself is checked by [`Record::scenario`].
-    pub fn from_bytes(b: &[u8], index: u64, cells: u32) -> Result<Self, FormatError> {
-        let bad = |reason: String| FormatError::BadRecord { index, reason };
-        if b.len() < RECORD_LEN {
-            return Err(bad(format!("{} bytes, a record has {RECORD_LEN}", b.len())));
-        }
-        let f = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().expect("4 bytes"));
-        let n_obst = b[8];
-        if !(1..=MAX_OBSTACLES as u8).contains(&n_obst) {
-            return Err(bad(format!("N_obst = {n_obst}, must be 1..=3")));
-        }
-        let hits = u16::from_le_bytes([b[10], b[11]]);
-        if u32::from(hits) > cells {
-            return Err(bad(format!("{hits} hits of {cells} grid cells")));
-        }
-        let obstacles = std::array::from_fn(|k| {
-            let at = 12 + 16 * k;
-            Obstacle {
-                x: f(at),
-                y: f(at + 4),
-                psi: f(at + 8),
-                speed: f(at + 12),
-            }
-        });
-        Ok(Record {
-            u0: f(0),
-            r0: f(4),
-            n_obst,
-            hits,
-            obstacles,
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use veer_core::obstacle::Obstacle;
 
     fn header() -> Header {
         Header::new(FileKind::Pool, ModelKind::Robot, Grid::default(), 42, 0)

@@ -330,7 +330,7 @@ impl ScenarioFile {
             index: i,
             reason: format!("index out of range (the file has {} records)", self.count),
         })?;
-        Record::from_bytes(b, i, self.header.cells())
+        Record::from_bytes(b, i, self.header.cells()).map_err(FormatError::from)
     }
 
     /// All records in order.
