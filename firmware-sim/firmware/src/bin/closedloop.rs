@@ -62,7 +62,7 @@ fn main() -> ! {
         .ok()
         .and_then(|r| r.scenario().ok())
         .unwrap_or_else(|| out::exit(6));
-    let mut episode = Episode::new(controller.model().clone(), &scenario);
+    let mut episode = Episode::new(*controller.model(), &scenario);
     let (mut decide, mut plant, mut steps) = (0u32, 0u32, 0u32);
     loop {
         let t0 = cortex_m::peripheral::SYST::get_current();
