@@ -38,7 +38,7 @@
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
 use super::kernel::{self, packed_index, padded};
-use super::weights::{MAX_LAYERS, NAME_LEN};
+use super::weights::{checked_body, name_str, read_preamble, u16_at, MAX_LAYERS, NAME_LEN};
 use super::Policy;
 use crate::error::Error;
 use crate::state::Action;
@@ -151,13 +151,6 @@ pub fn file_len(widths: &[u16]) -> usize {
     HEADER_LEN + 4 * n0 + body + 4
 }
 
-fn u16_at(b: &[u8], at: usize) -> Result<u16, Error> {
-    match b.get(at..at + 2) {
-        Some(&[lo, hi]) => Ok(u16::from_le_bytes([lo, hi])),
-        _ => Err(Error::Truncated),
-    }
-}
-
 fn check_widths(widths: &[u16]) -> Result<(), Error> {
     let layers = widths.len().saturating_sub(1);
     if !(2..=MAX_LAYERS).contains(&layers)
@@ -174,23 +167,10 @@ impl<'a> QuantizedWeights<'a> {
     /// every scale is finite and positive, every multiplier in range and every shift in
     /// −31 ..= 30.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, Error> {
-        if bytes.get(..8) != Some(&MAGIC[..]) {
-            return Err(if bytes.len() < 8 {
-                Error::Truncated
-            } else {
-                Error::BadMagic
-            });
-        }
-        let version = u16_at(bytes, 8)?;
-        if version != VERSION {
-            return Err(Error::UnsupportedVersion { found: version });
-        }
-        let layers = usize::from(u16_at(bytes, 10)?);
+        let (layers, name) = read_preamble(bytes, &MAGIC, VERSION)?;
         if !(2..=MAX_LAYERS).contains(&layers) {
             return Err(Error::BadShape);
         }
-        let mut name = [0u8; NAME_LEN];
-        name.copy_from_slice(bytes.get(12..12 + NAME_LEN).ok_or(Error::Truncated)?);
         let mut widths = [0u16; MAX_LAYERS + 1];
         for (i, w) in widths.iter_mut().enumerate() {
             *w = u16_at(bytes, 28 + 2 * i)?;
@@ -200,18 +180,7 @@ impl<'a> QuantizedWeights<'a> {
         if widths.iter().skip(layers + 1).any(|&w| w != 0) {
             return Err(Error::BadShape);
         }
-        let total = file_len(used);
-        if bytes.len() < total {
-            return Err(Error::Truncated);
-        }
-        if bytes.len() > total {
-            return Err(Error::BadShape);
-        }
-        let (body, crc) = bytes.split_at(total - 4);
-        let stored = u32::from_le_bytes(crc.try_into().map_err(|_| Error::Truncated)?);
-        if crc32fast::hash(body) != stored {
-            return Err(Error::Checksum);
-        }
+        let body = checked_body(bytes, file_len(used))?;
         let n0 = usize::from(widths[0]);
         let input_scales = body
             .get(HEADER_LEN..HEADER_LEN + 4 * n0)
@@ -269,8 +238,7 @@ impl<'a> QuantizedWeights<'a> {
 
     /// The model name the quantizer wrote.
     pub fn model(&self) -> &str {
-        let end = self.name.iter().position(|&c| c == 0).unwrap_or(NAME_LEN);
-        core::str::from_utf8(self.name.get(..end).unwrap_or(&[])).unwrap_or("")
+        name_str(&self.name)
     }
 
     /// Input scale sᵢ.

@@ -39,11 +39,59 @@ pub struct Weights<'a> {
     payload: &'a [u8],
 }
 
-fn u16_at(b: &[u8], at: usize) -> Result<u16, Error> {
+pub(crate) fn u16_at(b: &[u8], at: usize) -> Result<u16, Error> {
     match b.get(at..at + 2) {
         Some(&[lo, hi]) => Ok(u16::from_le_bytes([lo, hi])),
         _ => Err(Error::Truncated),
     }
+}
+
+/// The preamble every veer actor file starts with (`VEERACTR` and `VEERQACT`): `magic`, the
+/// format version (u16), the layer count (u16) and the NUL-padded model name. Returns (layers,
+/// name); a wrong magic, another version or a short file is its typed error.
+pub(crate) fn read_preamble(
+    bytes: &[u8],
+    magic: &[u8; 8],
+    version: u16,
+) -> Result<(usize, [u8; NAME_LEN]), Error> {
+    if bytes.get(..8) != Some(&magic[..]) {
+        return Err(if bytes.len() < 8 {
+            Error::Truncated
+        } else {
+            Error::BadMagic
+        });
+    }
+    let found = u16_at(bytes, 8)?;
+    if found != version {
+        return Err(Error::UnsupportedVersion { found });
+    }
+    let layers = usize::from(u16_at(bytes, 10)?);
+    let mut name = [0u8; NAME_LEN];
+    name.copy_from_slice(bytes.get(12..12 + NAME_LEN).ok_or(Error::Truncated)?);
+    Ok((layers, name))
+}
+
+/// Everything before the trailing CRC-32 of a file that must be exactly `total` bytes long:
+/// shorter is [`Error::Truncated`], longer [`Error::BadShape`], a mismatch [`Error::Checksum`].
+pub(crate) fn checked_body(bytes: &[u8], total: usize) -> Result<&[u8], Error> {
+    if bytes.len() < total || total < 4 {
+        return Err(Error::Truncated);
+    }
+    if bytes.len() > total {
+        return Err(Error::BadShape);
+    }
+    let (body, crc) = bytes.split_at(total - 4);
+    let stored = u32::from_le_bytes(crc.try_into().map_err(|_| Error::Truncated)?);
+    if crc32fast::hash(body) != stored {
+        return Err(Error::Checksum);
+    }
+    Ok(body)
+}
+
+/// The NUL-padded model-name field as text ("" if it is not UTF-8).
+pub(crate) fn name_str(name: &[u8; NAME_LEN]) -> &str {
+    let end = name.iter().position(|&c| c == 0).unwrap_or(NAME_LEN);
+    core::str::from_utf8(name.get(..end).unwrap_or(&[])).unwrap_or("")
 }
 
 /// Header length for `layers` layers (before the payload), padded to 4.
@@ -65,23 +113,10 @@ pub fn param_count(widths: &[u16]) -> usize {
 impl<'a> Weights<'a> {
     /// Parses and checks a weights file.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, Error> {
-        if bytes.get(..8) != Some(&MAGIC[..]) {
-            return Err(if bytes.len() < 8 {
-                Error::Truncated
-            } else {
-                Error::BadMagic
-            });
-        }
-        let version = u16_at(bytes, 8)?;
-        if version != VERSION {
-            return Err(Error::UnsupportedVersion { found: version });
-        }
-        let layers = usize::from(u16_at(bytes, 10)?);
+        let (layers, name) = read_preamble(bytes, &MAGIC, VERSION)?;
         if layers == 0 || layers > MAX_LAYERS {
             return Err(Error::BadShape);
         }
-        let mut name = [0u8; NAME_LEN];
-        name.copy_from_slice(bytes.get(12..12 + NAME_LEN).ok_or(Error::Truncated)?);
         let mut widths = [0u16; MAX_LAYERS + 1];
         for (i, w) in widths.iter_mut().take(layers + 1).enumerate() {
             *w = u16_at(bytes, 28 + 2 * i)?;
@@ -91,18 +126,7 @@ impl<'a> Weights<'a> {
         }
         let head = header_len(layers);
         let payload_len = 4 * param_count(widths.get(..=layers).unwrap_or(&[]));
-        let total = head + payload_len + 4;
-        if bytes.len() < total {
-            return Err(Error::Truncated);
-        }
-        if bytes.len() > total {
-            return Err(Error::BadShape);
-        }
-        let (body, crc) = bytes.split_at(total - 4);
-        let stored = u32::from_le_bytes(crc.try_into().map_err(|_| Error::Truncated)?);
-        if crc32fast::hash(body) != stored {
-            return Err(Error::Checksum);
-        }
+        let body = checked_body(bytes, head + payload_len + 4)?;
         Ok(Weights {
             widths,
             layers,
@@ -123,8 +147,7 @@ impl<'a> Weights<'a> {
 
     /// The model name (`point-mass`, `robot`, `kvlcc2`, or what the exporter wrote).
     pub fn model(&self) -> &str {
-        let end = self.name.iter().position(|&c| c == 0).unwrap_or(NAME_LEN);
-        core::str::from_utf8(self.name.get(..end).unwrap_or(&[])).unwrap_or("")
+        name_str(&self.name)
     }
 
     /// Layer `i`'s (weights, bias) as little-endian f32 bytes: nᵢ·nᵢ₋₁·4 and nᵢ·4 bytes.
