@@ -142,15 +142,15 @@ pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     extern crate std;
     use super::*;
     use std::vec::Vec;
 
-    /// A tiny LCG for test data (reproducible, no dependency).
-    struct Lcg(u64);
+    /// A tiny LCG for test data (reproducible, no dependency); the policy tests share it.
+    pub(crate) struct Lcg(pub(crate) u64);
     impl Lcg {
-        fn next(&mut self) -> u32 {
+        pub(crate) fn next(&mut self) -> u32 {
             self.0 = self
                 .0
                 .wrapping_mul(6364136223846793005)
@@ -158,8 +158,12 @@ mod tests {
             (self.0 >> 33) as u32
         }
         /// Uniform in [−127, 127].
-        fn weight(&mut self) -> i8 {
+        pub(crate) fn weight(&mut self) -> i8 {
             ((self.next() % 255) as i32 - 127) as i8
+        }
+        /// Uniform in [−1, 1).
+        pub(crate) fn unit(&mut self) -> f32 {
+            self.next() as f32 / (1u64 << 31) as f32 * 2.0 - 1.0
         }
     }
 

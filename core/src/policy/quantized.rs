@@ -597,22 +597,7 @@ mod tests {
     use super::*;
     use std::vec::Vec;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> u32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 33) as u32
-        }
-        fn weight(&mut self) -> i8 {
-            ((self.next() % 255) as i32 - 127) as i8
-        }
-        fn unit(&mut self) -> f32 {
-            self.next() as f32 / (1u64 << 31) as f32 * 2.0 - 1.0
-        }
-    }
+    use crate::policy::kernel::tests::Lcg;
 
     /// A random int8 network with these widths, as (file bytes, per-layer row-major params).
     struct Net {
