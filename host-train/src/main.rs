@@ -105,6 +105,10 @@ struct TrainArgs {
     /// Checkpoint every this many steps, at the next episode boundary (default 50000).
     #[arg(long)]
     checkpoint_every: Option<u64>,
+    /// Quantization-aware training from this step on: the actor acts, learns and is exported on
+    /// its int8 weight grid (for `quantize`); may be set when resuming a finished run.
+    #[arg(long)]
+    qat_from: Option<u64>,
     /// Run directory: config.toml, metrics.csv, learning_curve.png, checkpoint.bin, actor.veer.
     #[arg(long, required_unless_present = "resume")]
     out: Option<PathBuf>,
@@ -713,6 +717,7 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
             seed: 0,
             validate_every: 20_000,
             checkpoint_every: 50_000,
+            qat_from: None,
             td3: Default::default(),
         }
     };
@@ -745,6 +750,9 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     }
     if let Some(v) = a.checkpoint_every {
         cfg.checkpoint_every = v;
+    }
+    if let Some(v) = a.qat_from {
+        cfg.qat_from = Some(v);
     }
     if cfg.validation.as_os_str().is_empty() {
         bail!("--validation FILE is required (build one with `veer-train validation build`)");
@@ -914,6 +922,11 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         n_in,
         &f32_policy
     ))?;
+    if quantize::on_int8_grid(&actor) {
+        println!(
+            "weights on their int8 grid (quantization-aware training): one scale per layer input"
+        );
+    }
     let q8 = quantize::quantize(&actor, &calibration)?;
     write_atomically(&a.out, |w| std::io::Write::write_all(w, &q8))?;
     let acc = quantize::accuracy(&f32_bytes, &q8, &calibration)?;

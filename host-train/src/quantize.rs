@@ -185,6 +185,17 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
             }
         }
     }
+    // A quantization-aware actor gets one scale per layer input: per-feature or per-unit scales
+    // would be folded into its weights and move them off the grid they were trained on.
+    if on_int8_grid(actor) {
+        let widest = |m: &[f64]| m.iter().fold(0.0f64, |a, &b| a.max(b));
+        let all = widest(&in_max);
+        in_max.fill(all);
+        for ms in &mut hidden_max {
+            let all = widest(ms);
+            ms.fill(all);
+        }
+    }
     let input_scales: Vec<f64> = in_max
         .iter()
         .map(|&m| {
@@ -264,7 +275,7 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
                     .iter()
                     .fold(0.0f64, |m, v| m.max(v.abs()));
                 if max > 0.0 {
-                    max / 127.0
+                    max / f64::from(quantized::WEIGHT_MAX)
                 } else {
                     1.0
                 }
@@ -370,6 +381,26 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
     Ok(out)
 }
 
+/// Whether every weight matrix of `actor` is on its per-row int8 grid, as quantization-aware
+/// training leaves it (`veer-train train --qat-from`): each W_ji / s_j, with s_j = max_i |W_ji| / 127,
+/// within 10⁻³ of an integer (f32 rounding of the grid points is ≈ 10⁻⁵; a trained f32 actor
+/// misses by up to 0.5 on almost every row).
+pub fn on_int8_grid(actor: &ActorParams) -> bool {
+    let q_max = f64::from(quantized::WEIGHT_MAX);
+    (0..actor.widths.len() - 1).all(|l| {
+        let (w, b) = actor.layer(l);
+        let cols = w.len() / b.len().max(1);
+        w.chunks(cols.max(1)).all(|row| {
+            let max = row.iter().fold(0.0f64, |m, &v| m.max(f64::from(v).abs()));
+            max == 0.0
+                || row.iter().all(|&v| {
+                    let q = f64::from(v) / (max / q_max);
+                    (q - q.round()).abs() <= 1e-3
+                })
+        })
+    })
+}
+
 /// Observations GPTQ and the bias correction use (evenly spaced through the calibration set).
 const GPTQ_SAMPLES: usize = 20_000;
 
@@ -440,7 +471,8 @@ fn gptq(w: &[f64], rows: usize, cols: usize, scale: &[f64], x: &[Vec<f64>]) -> V
 }
 
 fn round_code(v: f64) -> i8 {
-    v.round().clamp(-127.0, 127.0) as i8
+    let q_max = f64::from(quantized::WEIGHT_MAX);
+    v.round().clamp(-q_max, q_max) as i8
 }
 
 /// Lower Cholesky factor L of a symmetric positive-definite n × n matrix (A = LLᵀ), or `None`.

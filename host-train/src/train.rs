@@ -69,6 +69,12 @@ pub struct TrainConfig {
     pub validate_every: u64,
     /// Checkpoint at the first episode boundary after every this many steps.
     pub checkpoint_every: u64,
+    /// Quantization-aware training from this environment step on (veer's addition, off by
+    /// default): the actor then acts, learns and is exported on its int8 weight grid
+    /// ([`Td3::set_quantization_aware`]), so `veer-train quantize` reproduces it to the int16
+    /// activations' rounding. May be set or moved when resuming, to any step not yet trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub qat_from: Option<u64>,
     /// TD3's hyperparameters (paper Table hyperparams and SPEC §8).
     pub td3: Hyperparameters,
 }
@@ -84,12 +90,27 @@ pub struct MetricsRow {
     pub success: f64,
     /// Per N_obst.
     pub success_n: [f64; 3],
-    /// Per CR bin.
+    /// Per CR bin (NaN for a bin the validation set leaves empty).
+    #[serde(with = "nan_as_null")]
     pub success_cr: [f64; 5],
     /// Mean critic loss since the last row.
     pub critic_loss: f64,
     /// Mean actor loss since the last row.
     pub actor_loss: f64,
+}
+
+/// JSON has no NaN: serde_json writes it as `null`, which must read back as NaN, or a run whose
+/// validation set leaves a CR bin empty could not resume from its checkpoint.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[f64; 5], s: S) -> Result<S::Ok, S::Error> {
+        v.map(|x| (!x.is_nan()).then_some(x)).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 5], D::Error> {
+        Ok(<[Option<f64>; 5]>::deserialize(d)?.map(|x| x.unwrap_or(f64::NAN)))
+    }
 }
 
 impl MetricsRow {
@@ -291,6 +312,7 @@ fn run<D: Dynamics + Clone + Sync>(
         env!("CARGO_PKG_VERSION"),
         toml::to_string(cfg)?
     );
+    let mut saved_qat_from = None;
     if resume {
         let saved: TrainConfig = toml::from_str(
             &std::fs::read_to_string(&config_path)
@@ -298,7 +320,9 @@ fn run<D: Dynamics + Clone + Sync>(
         )?;
         let mut want = saved.clone();
         want.steps = cfg.steps;
-        ensure!(want == *cfg, "the run in {} was made with another configuration; resume with the same one (only --steps may grow)", dir.display());
+        want.qat_from = cfg.qat_from;
+        ensure!(want == *cfg, "the run in {} was made with another configuration; resume with the same one (only --steps may grow, --qat-from may change)", dir.display());
+        saved_qat_from = Some(saved.qat_from);
     } else if dir.join("checkpoint.bin").exists() {
         bail!(
             "{} already holds a run; use --resume to continue it or choose another --out",
@@ -354,6 +378,15 @@ fn run<D: Dynamics + Clone + Sync>(
         "checkpoint has observation size {}, the model {obs_dim}",
         td3.obs_dim()
     );
+    // Moving the start of quantization-aware training must not rewrite steps already trained.
+    if let Some(old) = saved_qat_from.filter(|&old| old != cfg.qat_from) {
+        let trained = |s: Option<u64>| s.is_some_and(|s| s < p.step);
+        ensure!(
+            !trained(old) && !trained(cfg.qat_from),
+            "--qat-from can only move within steps not yet trained (the checkpoint is at step {})",
+            p.step
+        );
+    }
 
     let bar = if show {
         let b = indicatif::ProgressBar::new(cfg.steps);
@@ -375,6 +408,7 @@ fn run<D: Dynamics + Clone + Sync>(
     'episodes: while p.step < cfg.steps {
         let mut obs = env.reset(p.episodes)?;
         loop {
+            td3.set_quantization_aware(cfg.qat_from.is_some_and(|s| p.step >= s));
             let a = td3.explore(&obs);
             let st = env.step(a)?;
             td3.store(&obs, a, st.reward, &st.obs, st.terminal);
@@ -492,4 +526,31 @@ fn write_outputs(dir: &Path, cfg: &TrainConfig, td3: &Td3, p: &Progress) -> Resu
         &actor_params(cfg, td3).to_weights_file()?,
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_state_with_an_empty_cr_bin_survives_the_checkpoint() {
+        let row = MetricsRow {
+            step: 20_000,
+            episodes: 7,
+            success: 0.5,
+            success_n: [0.25, 0.5, 0.75],
+            success_cr: [f64::NAN, 0.1, 0.2, 0.3, 0.4],
+            critic_loss: 0.01,
+            actor_loss: -0.2,
+        };
+        let p = Progress {
+            metrics: vec![row.clone()],
+            ..Progress::default()
+        };
+        let back: Progress = serde_json::from_slice(&serde_json::to_vec(&p).unwrap()).unwrap();
+        let got = &back.metrics[0];
+        assert!(got.success_cr[0].is_nan());
+        assert_eq!(got.success_cr[1..], row.success_cr[1..]);
+        assert_eq!(got.csv(), row.csv());
+    }
 }

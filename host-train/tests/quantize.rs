@@ -43,12 +43,13 @@ fn shipped_int8_actor_is_the_quantization_of_the_shipped_f32_actor_and_keeps_its
         "data/point-mass.actor.q8 is stale: rerun veer-train quantize"
     );
 
-    // Accuracy as documented in docs/quantization.md (this high-gain actor misses the 0.02 / 0.005
-    // targets; the bounds pin the measured figures so a regression shows).
+    // The shipped actor ends its training quantization-aware (data/README.md), so its weights
+    // are on the int8 grid and only the int16 activations round: the targets hold.
+    assert!(veer_train::quantize::on_int8_grid(&actor));
     let acc = accuracy(&f32_bytes, &q8, &obs).unwrap();
     eprintln!("shipped actor: {acc:?}");
-    assert!(acc.mean_abs <= 0.0075, "mean {}", acc.mean_abs);
-    assert!(acc.max_abs <= 0.75, "max {}", acc.max_abs);
+    assert!(acc.max_abs <= 0.02, "max {}", acc.max_abs);
+    assert!(acc.mean_abs <= 0.005, "mean {}", acc.mean_abs);
 
     // Validation success within 1 percentage point of the parent.
     let q = QuantizedActor::from_bytes(&q8).unwrap();

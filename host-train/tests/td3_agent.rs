@@ -349,3 +349,51 @@ fn learns_a_one_step_task_with_a_known_optimum() {
         "before {before}, after {after}"
     );
 }
+
+#[test]
+fn quantization_aware_training_acts_learns_and_exports_on_the_int8_grid() {
+    let hp = Hyperparameters {
+        warmup_steps: 50,
+        ..Hyperparameters::default()
+    };
+    let mut plain = Td3::new(20, hp.clone(), 3).unwrap();
+    let mut qat = Td3::new(20, hp.clone(), 3).unwrap();
+    qat.set_quantization_aware(true);
+    assert!(qat.quantization_aware());
+    let (mut sp, mut sq) = (vec![0.2; 20], vec![0.2; 20]);
+    run(&mut plain, 300, &mut sp, 0);
+    run(&mut qat, 300, &mut sq, 0);
+
+    let file = qat.export_actor("point-mass").unwrap();
+    let params = veer_train::export::ActorParams::from_weights_file(&file).unwrap();
+    assert!(veer_train::quantize::on_int8_grid(&params));
+    let plain_params = veer_train::export::ActorParams::from_weights_file(
+        &plain.export_actor("point-mass").unwrap(),
+    )
+    .unwrap();
+    assert!(!veer_train::quantize::on_int8_grid(&plain_params));
+    // It acts as the exported (grid) actor does.
+    let actor = Actor::from_bytes(&file).unwrap();
+    let mut want = [0.0f32; 2];
+    actor.forward(&sq, &mut want).unwrap();
+    let got = qat.act(&sq);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() <= 1e-6, "{g} vs {w}");
+    }
+    // It learned (the grid moved off the initial one) and is deterministic.
+    let mut fresh = Td3::new(20, hp.clone(), 3).unwrap();
+    fresh.set_quantization_aware(true);
+    assert_ne!(bits(&fresh.actor_params()), bits(&qat.actor_params()));
+    let mut again = Td3::new(20, hp, 3).unwrap();
+    again.set_quantization_aware(true);
+    let mut sa = vec![0.2; 20];
+    run(&mut again, 300, &mut sa, 0);
+    assert_eq!(checkpoint(&again), checkpoint(&qat));
+    // Off again: acts with θ, which is not on the grid.
+    qat.set_quantization_aware(false);
+    let theta = veer_train::export::ActorParams::from_weights_file(
+        &qat.export_actor("point-mass").unwrap(),
+    )
+    .unwrap();
+    assert!(!veer_train::quantize::on_int8_grid(&theta));
+}

@@ -320,3 +320,46 @@ fn adam_follows_pytorch_formula() {
     let want = -0.01 * 1e-9 / (1e-9 + 1e-8);
     assert!((p[0] as f64 - want).abs() < 1e-9, "{} vs {want}", p[0]);
 }
+
+#[test]
+fn int8_projection_puts_every_row_on_its_own_grid() {
+    let net = Mlp::new(&[20, 128, 128, 2], true);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let theta = net.init(&mut rng);
+    let mut p = vec![f32::NAN; theta.len()];
+    net.project_int8(&theta, &mut p);
+    let (file_t, file_p) = (net.export(&theta), net.export(&p));
+    let mut at = 0;
+    for w in [20usize, 128, 128, 2].windows(2) {
+        let (k, n) = (w[0], w[1]);
+        for o in 0..n {
+            let row = |f: &[f32]| f[at + o * k..at + (o + 1) * k].to_vec();
+            let (rt, rp) = (row(&file_t), row(&file_p));
+            let max = rt.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            let s = f64::from(max) / 127.0;
+            for (t, q) in rt.iter().zip(&rp) {
+                let code = f64::from(*q) / s;
+                // On the grid, in range, and the nearest grid point to the original weight.
+                assert!((code - code.round()).abs() < 1e-4, "code {code}");
+                assert!(code.abs() <= 127.0 + 1e-4);
+                assert!((f64::from(*t) - f64::from(*q)).abs() <= 0.5 * s * (1.0 + 1e-5));
+            }
+            // The largest weight is ±127 steps, so the quantizer's scale is the training grid's.
+            let pmax = rp.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            assert!((f64::from(pmax) / s - 127.0).abs() < 1e-4);
+            // Projecting again lands on the same codes.
+            let mut again = vec![0.0; theta.len()];
+            net.project_int8(&p, &mut again);
+            let ra = row(&net.export(&again));
+            for (a, q) in ra.iter().zip(&rp) {
+                assert!((f64::from(*a) - f64::from(*q)).abs() <= 1e-6 * s * 127.0);
+            }
+        }
+        // Biases are not quantized here (int32 in the file).
+        assert_eq!(
+            file_t[at + n * k..at + n * k + n],
+            file_p[at + n * k..at + n * k + n]
+        );
+        at += n * k + n;
+    }
+}

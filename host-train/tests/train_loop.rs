@@ -35,6 +35,7 @@ fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
         seed: 9,
         validate_every: 1000,
         checkpoint_every: 700,
+        qat_from: None,
         td3: Hyperparameters {
             warmup_steps: 300,
             ..Default::default()
@@ -108,4 +109,52 @@ fn interrupted_runs_resume_bit_identically() {
     assert!(train(&cfg, &pieces, false, &AtomicBool::new(false), false).is_err());
     let other = TrainConfig { seed: 10, ..cfg };
     assert!(train(&other, &pieces, true, &AtomicBool::new(false), false).is_err());
+}
+
+#[test]
+fn quantization_aware_fine_tuning_resumes_a_finished_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let base = config(&pool, &val, EnvKind::Scenarios, 1500);
+    let qat = TrainConfig {
+        steps: 2500,
+        qat_from: Some(1500),
+        ..base.clone()
+    };
+    // A plain run to 1500 steps, then continued quantization-aware to 2500, twice: same bits.
+    let mut outputs = Vec::new();
+    for name in ["a", "b"] {
+        let dir = tmp.path().join(name);
+        let r = train(&base, &dir, false, &AtomicBool::new(false), false).unwrap();
+        assert_eq!(r.steps, 1500);
+        let plain = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        let r = train(&qat, &dir, true, &AtomicBool::new(false), false).unwrap();
+        assert_eq!(r.steps, 2500);
+        let tuned = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        // The plain part of the history is kept as it was.
+        assert!(tuned.starts_with(&plain), "{plain}\n---\n{tuned}");
+        let actor = std::fs::read(dir.join("actor.veer")).unwrap();
+        assert!(veer_train::quantize::on_int8_grid(
+            &ActorParams::from_weights_file(&actor).unwrap()
+        ));
+        let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+        assert!(config.contains("qat_from = 1500"), "{config}");
+        outputs.push((actor, std::fs::read(dir.join("checkpoint.bin")).unwrap()));
+    }
+    assert!(outputs[0] == outputs[1]);
+    // Moving the QAT start into steps already trained is refused.
+    let rewrite = TrainConfig {
+        steps: 3000,
+        qat_from: Some(1000),
+        ..base
+    };
+    let err = train(
+        &rewrite,
+        &tmp.path().join("a"),
+        true,
+        &AtomicBool::new(false),
+        false,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("not yet trained"), "{err}");
 }

@@ -54,6 +54,8 @@ pub const VERSION: u16 = 1;
 pub const HIDDEN_ZERO_POINT: i32 = -ACT_MAX;
 /// Activation codes (i16) lie in [−`ACT_MAX`, `ACT_MAX`].
 pub const ACT_MAX: i32 = 32767;
+/// Weight codes lie in [−`WEIGHT_MAX`, `WEIGHT_MAX`] (symmetric: −128 is never used).
+pub const WEIGHT_MAX: i8 = 127;
 /// Header length.
 pub const HEADER_LEN: usize = 40;
 
@@ -348,7 +350,7 @@ pub fn write(
         let last = k + 1 == n_layers;
         let shapes_ok = p.weights.len() == rows * cols
             && p.bias.len() == rows
-            && p.weights.iter().all(|&w| w != i8::MIN)
+            && p.weights.iter().all(|&w| w >= -WEIGHT_MAX)
             && if last {
                 p.scale.len() == rows && p.requant.is_empty()
             } else {

@@ -334,6 +334,7 @@ impl Td3 {
             steps,
             updates,
             hp,
+            qat: None,
         })
     }
 }

@@ -241,6 +241,27 @@ impl Mlp {
         v
     }
 
+    /// `dst` ← `src` with every weight matrix on the int8 grid of `veer-train quantize`: row j
+    /// (output j) rounded to multiples of s_j = max_i |W_ji| / 127, half away from zero, so
+    /// q_ji = W_ji / s_j is an integer in [−127, 127] and the row's largest weight is ±127·s_j.
+    /// Biases and padding are copied. A projected network projects onto the same codes.
+    pub fn project_int8(&self, src: &[f32], dst: &mut [f32]) {
+        let q_max = f32::from(veer_core::policy::quantized::WEIGHT_MAX);
+        dst.copy_from_slice(src);
+        for l in &self.layers {
+            for o in 0..l.n {
+                let max = (0..l.k).fold(0.0f32, |m, i| m.max(src[l.at(o, i)].abs()));
+                if max > 0.0 {
+                    let s = max / q_max;
+                    for i in 0..l.k {
+                        let at = l.at(o, i);
+                        dst[at] = (src[at] / s).round() * s;
+                    }
+                }
+            }
+        }
+    }
+
     /// Flat parameters from the weights-file order (the inverse of [`Mlp::export`]); `None`
     /// if `file` has the wrong length.
     pub fn import(&self, file: &[f32]) -> Option<Vec<f32>> {

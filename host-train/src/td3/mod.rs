@@ -306,6 +306,16 @@ pub struct Td3 {
     /// Critic updates done.
     updates: u64,
     work: Work,
+    /// Quantization-aware training, when on (see [`Td3::set_quantization_aware`]).
+    qat: Option<Qat>,
+}
+
+/// The state of quantization-aware training: the deployed actor P = grid(θ) and a gradient
+/// buffer (the fused Adam epilogue would update the wrong vector, P instead of θ).
+#[derive(Debug, Clone)]
+struct Qat {
+    deployed: Vec<f32>,
+    grad: Vec<f32>,
 }
 
 impl Td3 {
@@ -363,6 +373,7 @@ impl Td3 {
             actor,
             critic,
             hp,
+            qat: None,
         })
     }
 
@@ -443,8 +454,43 @@ impl Td3 {
     /// Panics if `obs` is not `obs_dim` long.
     pub fn act(&self, obs: &[f32]) -> [f32; ACTION_DIM] {
         let mut a = [0.0; ACTION_DIM];
-        self.actor.forward_one(self.isa, &self.actor_p, obs, &mut a);
+        self.actor
+            .forward_one(self.isa, self.deployed(), obs, &mut a);
         a
+    }
+
+    /// Switches quantization-aware training (veer's addition, not in the paper) on or off.
+    ///
+    /// While on, the actor that acts, is trained through and is exported is P = grid(θ): every
+    /// output row of every weight matrix rounded to its own symmetric int8 grid
+    /// ([`Mlp::project_int8`], the grid `veer-train quantize` uses). The actor step computes the
+    /// gradient at P and applies it to θ (the straight-through estimator); the target actor θ′
+    /// still follows θ. An actor trained so quantizes without weight error (docs/quantization.md).
+    /// Turning it on projects θ at once; the state is not in checkpoints (P is a function of θ),
+    /// the training loop sets it from its config at every step.
+    pub fn set_quantization_aware(&mut self, on: bool) {
+        match (on, self.qat.is_some()) {
+            (true, false) => {
+                let mut deployed = vec![0.0; self.actor_p.len()];
+                self.actor.project_int8(&self.actor_p, &mut deployed);
+                self.qat = Some(Qat {
+                    deployed,
+                    grad: vec![0.0; self.actor_p.len()],
+                });
+            }
+            (false, true) => self.qat = None,
+            _ => {}
+        }
+    }
+
+    /// Whether quantization-aware training is on.
+    pub fn quantization_aware(&self) -> bool {
+        self.qat.is_some()
+    }
+
+    /// The parameters of the actor that acts: θ, or P = grid(θ) under quantization-aware training.
+    fn deployed(&self) -> &[f32] {
+        self.qat.as_ref().map_or(&self.actor_p, |q| &q.deployed)
     }
 
     /// Stores a transition (s, a, r, s′, terminal). `terminal` is true only for a true end
@@ -556,7 +602,8 @@ impl Td3 {
 
         // Actor step: maximise N⁻¹ Σᵢ Q_ω₁(sᵢ, μ_θ(sᵢ)) through the updated critic 1;
         // then θ′ ← τθ + (1−τ)θ′, fused into the optimizer's epilogue.
-        actor.forward(isa, &self.actor_p, &w.x[..obs * n], &mut w.actor);
+        let acting = self.qat.as_ref().map_or(&self.actor_p, |q| &q.deployed);
+        actor.forward(isa, acting, &w.x[..obs * n], &mut w.actor);
         w.x[obs * n..].copy_from_slice(&w.actor.out);
         let p1 = &mut self.critic_p[..cl];
         critic.forward(isa, p1, &w.x, &mut w.c1);
@@ -575,23 +622,42 @@ impl Td3 {
                 out: &mut w.da,
             }),
         );
-        let step = self.actor_opt.begin_step();
-        let learn = Learn {
-            m: &mut self.actor_opt.m,
-            v: &mut self.actor_opt.v,
-            step,
-            target: Some((&mut self.actor_t, soft)),
-        };
-        actor.backward(
-            isa,
-            &mut self.actor_p,
-            &w.x[..obs * n],
-            &w.actor,
-            &w.da,
-            &mut w.actor_back,
-            Mode::Adam(learn),
-            None,
-        );
+        if let Some(q) = &mut self.qat {
+            // Straight-through: the gradient at P, applied to θ; then P = grid(θ) again.
+            actor.backward(
+                isa,
+                &mut q.deployed,
+                &w.x[..obs * n],
+                &w.actor,
+                &w.da,
+                &mut w.actor_back,
+                Mode::Store(&mut q.grad),
+                None,
+            );
+            self.actor_opt.step(&mut self.actor_p, &q.grad);
+            for (t, &p) in self.actor_t.iter_mut().zip(&self.actor_p) {
+                *t = adam::soft(p, *t, &soft);
+            }
+            actor.project_int8(&self.actor_p, &mut q.deployed);
+        } else {
+            let step = self.actor_opt.begin_step();
+            let learn = Learn {
+                m: &mut self.actor_opt.m,
+                v: &mut self.actor_opt.v,
+                step,
+                target: Some((&mut self.actor_t, soft)),
+            };
+            actor.backward(
+                isa,
+                &mut self.actor_p,
+                &w.x[..obs * n],
+                &w.actor,
+                &w.da,
+                &mut w.actor_back,
+                Mode::Adam(learn),
+                None,
+            );
+        }
         Some(Losses {
             critic: critic_loss,
             actor: Some(actor_loss),
@@ -606,7 +672,7 @@ impl Td3 {
     /// The actor's parameters in veer-core's weights-file order: W₁ (row-major, out × in), b₁,
     /// W₂, b₂, W₃, b₃.
     pub fn actor_params(&self) -> Vec<f32> {
-        self.actor.export(&self.actor_p)
+        self.actor.export(self.deployed())
     }
 
     /// The actor as a veer-core weights file (`VEERACTR`) with model name `model`.
