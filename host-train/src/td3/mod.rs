@@ -5,7 +5,8 @@
 //! smoothing, the critic step, and every d-th step the actor step and the soft target updates.
 //! The numerics live in the submodules: [`mlp`] (networks, forward and backward), [`kernels`]
 //! (the SIMD matrix kernels), [`adam`] (PyTorch's Adam), [`replay`] (the ring buffer);
-//! [`checkpoint`] saves and restores all of it.
+//! [`checkpoint`] saves and restores all of it. One addition to the paper's algorithm, off unless
+//! asked for: quantization-aware training of the actor ([`Td3::set_quantization_aware`]).
 //!
 //! # Randomness
 //! Everything random comes from ChaCha8 ([`rand_chacha::ChaCha8Rng`]) seeded by
