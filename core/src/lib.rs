@@ -26,7 +26,8 @@
 //! - Deterministic: no randomness and no global state; the same inputs give the same bits (for a
 //!   fixed math backend, see [`math`]).
 #![no_std]
-// `unsafe` only in `policy::dsp` (inline assembly, `cfg(veer_dsp)`), one SAFETY comment per block.
+// `unsafe` only in `policy::dsp` (inline assembly, `cfg(veer_dsp)`) and `policy::sse2` (SSE2
+// intrinsics, x86-64), one SAFETY comment per block.
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![cfg_attr(

@@ -39,18 +39,23 @@ pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
 ///
 /// On a DSP target (`cfg(veer_dsp)`: `thumbv7em-*`) this is the `SMLAD` kernel of `dsp` when the
 /// weights are 4-byte aligned and the shapes clean (`x.len()` a multiple of 4, `out.len()` even),
-/// else [`portable_dot_rows`]; both give the same integers.
+/// on x86-64 the SSE2 `pmaddwd` kernel of `sse2` when the shapes are clean, else
+/// [`portable_dot_rows`]; all give the same integers.
 pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     #[cfg(veer_dsp)]
     if super::dsp::dot_rows(packed, x, out) {
+        return;
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    if super::sse2::dot_rows(packed, x, out) {
         return;
     }
     portable_dot_rows(packed, x, out);
 }
 
 /// The portable kernel: each row pair's weights are first gathered into two contiguous i16 rows,
-/// then each row is one plain i16 × i16 → i32 dot product, the shape compilers turn into
-/// multiply-add-pairs SIMD (SSE2's `pmaddwd`); exact. Same contract as [`dot_rows`] (public so
+/// then each row is one plain i16 × i16 → i32 dot product (vectorised by the compiler, on SSE2
+/// with only four products per `pmaddwd`: see `sse2`); exact. Same contract as [`dot_rows`] (public so
 /// the firmware's `kerneltest` can compare the kernels).
 pub fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
@@ -186,6 +191,11 @@ pub(crate) mod tests {
 
     #[test]
     fn dot_rows_equals_an_i64_reference_on_random_shapes() {
+        // `dot_rows` (on x86-64 the SSE2 kernel, on a DSP target the SMLAD one) and the portable
+        // kernel it falls back to, each against the reference.
+        type Kernel = fn(&[u8], &[i16], &mut [i32]);
+        let kernels: [(&str, Kernel); 2] =
+            [("dot_rows", dot_rows), ("portable", portable_dot_rows)];
         let mut rng = Lcg(7);
         for case in 0..300 {
             let rows = 1 + (rng.next() % 130) as usize;
@@ -208,18 +218,42 @@ pub(crate) mod tests {
                     ((rng.next() % 65535) as i32 - 32767) as i16
                 };
             }
-            let mut out = std::vec![i32::MIN; rp];
-            dot_rows(&pack(&w, rows, cols), &x, &mut out);
-            for (j, o) in out.iter().enumerate() {
-                let reference: i64 = if j < rows {
-                    (0..cols)
-                        .map(|i| i64::from(w[j * cols + i]) * i64::from(x[i]))
-                        .sum()
-                } else {
-                    0
-                };
-                assert_eq!(i64::from(*o), reference, "case {case} row {j}");
+            let packed = pack(&w, rows, cols);
+            for (name, kernel) in kernels {
+                let mut out = std::vec![i32::MIN; rp];
+                kernel(&packed, &x, &mut out);
+                for (j, o) in out.iter().enumerate() {
+                    let reference: i64 = if j < rows {
+                        (0..cols)
+                            .map(|i| i64::from(w[j * cols + i]) * i64::from(x[i]))
+                            .sum()
+                    } else {
+                        0
+                    };
+                    assert_eq!(i64::from(*o), reference, "{name} case {case} row {j}");
+                }
             }
+        }
+    }
+
+    #[test]
+    fn dot_rows_equals_the_portable_kernel_on_unclean_shapes() {
+        // Input lengths not a multiple of 4, odd or short outputs, short weights: whichever
+        // kernel `dot_rows` picks, it writes what the portable kernel writes.
+        let mut rng = Lcg(8);
+        for case in 0..500 {
+            let n = 1 + (rng.next() % 140) as usize;
+            let rows = 1 + (rng.next() % 20) as usize;
+            let bytes = (rng.next() as usize) % (2 * n * rows + 16);
+            let packed: Vec<u8> = (0..bytes).map(|_| rng.weight() as u8).collect();
+            let x: Vec<i16> = (0..n)
+                .map(|_| ((rng.next() % 65535) as i32 - 32767) as i16)
+                .collect();
+            let mut want = std::vec![7i32; rows];
+            let mut got = want.clone();
+            portable_dot_rows(&packed, &x, &mut want);
+            dot_rows(&packed, &x, &mut got);
+            assert_eq!(got, want, "case {case}: n {n} rows {rows} bytes {bytes}");
         }
     }
 

@@ -18,6 +18,8 @@ pub mod actor;
 mod dsp;
 pub mod kernel;
 pub mod quantized;
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+mod sse2;
 pub mod weights;
 
 use crate::error::Error;

@@ -401,7 +401,8 @@ pub fn write(
 ///
 /// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers and one i32
 /// accumulator buffer of [`MAX_WIDTH`] entries (1 KiB) plus frames, and on the Cortex-M4 the DSP
-/// kernel's 256-byte input-pair buffer (measured: `firmware-sim/firmware/README.md`).
+/// kernel's 256-byte input-pair buffer (measured: `firmware-sim/firmware/README.md`; on x86-64 the
+/// SSE2 kernel's 512-byte doubled input, like the portable kernel's two 256-byte rows).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,
