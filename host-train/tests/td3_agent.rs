@@ -364,14 +364,16 @@ fn quantization_aware_training_acts_learns_and_exports_on_the_int8_grid() {
     run(&mut plain, 300, &mut sp, 0);
     run(&mut qat, 300, &mut sq, 0);
 
+    // Whether an agent's exported actor has every weight row on its int8 grid.
+    let exported_on_grid = |agent: &Td3| {
+        let file = agent.export_actor("point-mass").unwrap();
+        veer_train::quantize::on_int8_grid(
+            &veer_train::export::ActorParams::from_weights_file(&file).unwrap(),
+        )
+    };
+    assert!(exported_on_grid(&qat));
+    assert!(!exported_on_grid(&plain));
     let file = qat.export_actor("point-mass").unwrap();
-    let params = veer_train::export::ActorParams::from_weights_file(&file).unwrap();
-    assert!(veer_train::quantize::on_int8_grid(&params));
-    let plain_params = veer_train::export::ActorParams::from_weights_file(
-        &plain.export_actor("point-mass").unwrap(),
-    )
-    .unwrap();
-    assert!(!veer_train::quantize::on_int8_grid(&plain_params));
     // It acts as the exported (grid) actor does.
     let actor = Actor::from_bytes(&file).unwrap();
     let mut want = [0.0f32; 2];
@@ -391,9 +393,5 @@ fn quantization_aware_training_acts_learns_and_exports_on_the_int8_grid() {
     assert_eq!(checkpoint(&again), checkpoint(&qat));
     // Off again: acts with θ, which is not on the grid.
     qat.set_quantization_aware(false);
-    let theta = veer_train::export::ActorParams::from_weights_file(
-        &qat.export_actor("point-mass").unwrap(),
-    )
-    .unwrap();
-    assert!(!veer_train::quantize::on_int8_grid(&theta));
+    assert!(!exported_on_grid(&qat));
 }

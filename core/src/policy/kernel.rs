@@ -166,6 +166,10 @@ pub(crate) mod tests {
         pub(crate) fn weight(&mut self) -> i8 {
             ((self.next() % 255) as i32 - 127) as i8
         }
+        /// An activation code, uniform in [−32767, 32767].
+        pub(crate) fn code(&mut self) -> i16 {
+            ((self.next() % 65535) as i32 - 32767) as i16
+        }
         /// Uniform in [−1, 1).
         pub(crate) fn unit(&mut self) -> f32 {
             self.next() as f32 / (1u64 << 31) as f32 * 2.0 - 1.0
@@ -212,11 +216,7 @@ pub(crate) mod tests {
             let (rp, cp) = padded(rows, cols);
             let mut x = std::vec![0i16; cp];
             for v in x.iter_mut().take(cols) {
-                *v = if extreme {
-                    -32767
-                } else {
-                    ((rng.next() % 65535) as i32 - 32767) as i16
-                };
+                *v = if extreme { -32767 } else { rng.code() };
             }
             let packed = pack(&w, rows, cols);
             for (name, kernel) in kernels {
@@ -246,9 +246,7 @@ pub(crate) mod tests {
             let rows = 1 + (rng.next() % 20) as usize;
             let bytes = (rng.next() as usize) % (2 * n * rows + 16);
             let packed: Vec<u8> = (0..bytes).map(|_| rng.weight() as u8).collect();
-            let x: Vec<i16> = (0..n)
-                .map(|_| ((rng.next() % 65535) as i32 - 32767) as i16)
-                .collect();
+            let x: Vec<i16> = (0..n).map(|_| rng.code()).collect();
             let mut want = std::vec![7i32; rows];
             let mut got = want.clone();
             portable_dot_rows(&packed, &x, &mut want);

@@ -311,6 +311,11 @@ pub struct Td3 {
     qat: Option<Qat>,
 }
 
+/// The parameters of the actor that acts: θ, or P = grid(θ) under quantization-aware training.
+fn deployed<'a>(qat: &'a Option<Qat>, theta: &'a [f32]) -> &'a [f32] {
+    qat.as_ref().map_or(theta, |q| &q.deployed)
+}
+
 /// The state of quantization-aware training: the deployed actor P = grid(θ) and a gradient
 /// buffer (the fused Adam epilogue would update the wrong vector, P instead of θ).
 #[derive(Debug, Clone)]
@@ -489,9 +494,9 @@ impl Td3 {
         self.qat.is_some()
     }
 
-    /// The parameters of the actor that acts: θ, or P = grid(θ) under quantization-aware training.
+    /// The parameters of the actor that acts (see [`deployed`]).
     fn deployed(&self) -> &[f32] {
-        self.qat.as_ref().map_or(&self.actor_p, |q| &q.deployed)
+        deployed(&self.qat, &self.actor_p)
     }
 
     /// Stores a transition (s, a, r, s′, terminal). `terminal` is true only for a true end
@@ -603,7 +608,8 @@ impl Td3 {
 
         // Actor step: maximise N⁻¹ Σᵢ Q_ω₁(sᵢ, μ_θ(sᵢ)) through the updated critic 1;
         // then θ′ ← τθ + (1−τ)θ′, fused into the optimizer's epilogue.
-        let acting = self.qat.as_ref().map_or(&self.actor_p, |q| &q.deployed);
+        // (The free function, as the work buffers already borrow `self` mutably.)
+        let acting = deployed(&self.qat, &self.actor_p);
         actor.forward(isa, acting, &w.x[..obs * n], &mut w.actor);
         w.x[obs * n..].copy_from_slice(&w.actor.out);
         let p1 = &mut self.critic_p[..cl];
