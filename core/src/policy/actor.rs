@@ -24,28 +24,50 @@ fn f32_le(b: &[u8]) -> f32 {
 }
 
 /// Σᵢ wᵢxᵢ for little-endian f32 weight bytes `w`: eight interleaved partial sums (lane k takes
-/// i ≡ k mod 8) added pairwise at the end, so the compiler can keep them in one SIMD register.
-/// The order differs from a plain left-to-right sum by rounding only (the trainer's forward is
-/// matched to 1e-6, not bit for bit).
+/// i ≡ k mod 8) added pairwise at the end ([`reduce`]), so the compiler can keep them in SIMD
+/// registers. The order differs from a plain left-to-right sum by rounding only (the trainer's
+/// forward is matched to 1e-6, not bit for bit).
+#[cfg_attr(
+    all(target_arch = "x86_64", target_feature = "sse2", not(test)),
+    allow(dead_code)
+)]
 fn dot(w: &[u8], x: &[f32]) -> f32 {
-    let word = |b: &[u8]| f32::from_le_bytes(b.try_into().unwrap_or([0; 4]));
     let mut lanes = [0.0f32; 8];
     let mut wc = w.chunks_exact(32);
     let mut xc = x.chunks_exact(8);
     for (wq, xq) in (&mut wc).zip(&mut xc) {
-        for ((s, wi), xi) in lanes.iter_mut().zip(wq.chunks_exact(4)).zip(xq) {
-            *s += word(wi) * xi;
-        }
+        add_tail(&mut lanes, wq, xq);
     }
-    for ((s, wi), xi) in lanes
-        .iter_mut()
-        .zip(wc.remainder().chunks_exact(4))
-        .zip(xc.remainder())
-    {
-        *s += word(wi) * xi;
+    add_tail(&mut lanes, wc.remainder(), xc.remainder());
+    reduce(lanes)
+}
+
+/// lanes[k] += w_k·x_k for the k that `lanes`, `w` (f32 bytes) and `x` all hold.
+#[inline(always)]
+pub(super) fn add_tail(lanes: &mut [f32], w: &[u8], x: &[f32]) {
+    for ((s, wi), xi) in lanes.iter_mut().zip(w.chunks_exact(4)).zip(x) {
+        *s += f32::from_le_bytes(wi.try_into().unwrap_or([0; 4])) * xi;
     }
+}
+
+/// The eight partial sums of a dot product, added pairwise: ((s₀ + s₄) + (s₁ + s₅)) + ((s₂ + s₆)
+/// + (s₃ + s₇)).
+#[inline(always)]
+pub(super) fn reduce(lanes: [f32; 8]) -> f32 {
     let [a, b, c, d, e, f, g, h] = lanes;
     ((a + e) + (b + f)) + ((c + g) + (d + h))
+}
+
+/// out_j = Σᵢ w_ji·xᵢ for the rows of `w` (row-major, `x.len()` columns), as many as `w` and
+/// `out` hold: on x86-64 the SSE2 kernel (four rows at a time, the same bits), elsewhere [`dot`]
+/// per row.
+fn dots(w: &[u8], x: &[f32], out: &mut [f32]) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    super::sse2::dots_f32(w, x, out);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    for (o, row) in out.iter_mut().zip(w.chunks_exact(4 * x.len().max(1))) {
+        *o = dot(row, x);
+    }
 }
 
 impl<'a> Actor<'a> {
@@ -91,12 +113,10 @@ impl<'a> Actor<'a> {
             let (w, bias) = self.weights.layer(l).ok_or(Error::BadShape)?;
             let n_out = bias.len() / 4;
             let x = a.get(..n).unwrap_or(&[]);
-            for ((y, row), b_j) in b
-                .iter_mut()
-                .zip(w.chunks_exact(4 * n))
-                .zip(bias.chunks_exact(4))
-            {
-                let acc = f32_le(b_j) + dot(row, x);
+            let y = b.get_mut(..n_out).ok_or(Error::BadShape)?;
+            dots(w, x, y);
+            for (y, b_j) in y.iter_mut().zip(bias.chunks_exact(4)) {
+                let acc = f32_le(b_j) + *y;
                 *y = if l == last {
                     libm::tanhf(acc)
                 } else {
@@ -122,5 +142,48 @@ impl Policy for Actor<'_> {
         let mut out = [0.0f32; 2];
         self.forward(obs, &mut out)?;
         Action::new(out[0], out[1])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::policy::kernel::tests::Lcg;
+    use std::vec::Vec;
+
+    #[test]
+    fn dots_keep_the_bits_of_the_scalar_dot_product() {
+        // On x86-64 `dots` is the SSE2 kernel; it must give the scalar loop's bits for every
+        // width (all residues mod 8), row count (blocks of 4 and the rest) and for signed zeros,
+        // subnormals and magnitudes whose sums round.
+        let mut rng = Lcg(11);
+        let special = [
+            0.0,
+            -0.0,
+            1e-40,
+            -1e-40,
+            3.0e38,
+            -3.0e38,
+            1.0 + f32::EPSILON,
+        ];
+        for case in 0..400 {
+            let n = 1 + (rng.next() % 140) as usize;
+            let rows = 1 + (rng.next() % 13) as usize;
+            let draw = |rng: &mut Lcg| match rng.next() % 8 {
+                0 => special[(rng.next() % 7) as usize],
+                _ => rng.unit() * 10f32.powi((rng.next() % 7) as i32 - 3),
+            };
+            let x: Vec<f32> = (0..n).map(|_| draw(&mut rng)).collect();
+            let w: Vec<u8> = (0..rows * n)
+                .flat_map(|_| draw(&mut rng).to_le_bytes())
+                .collect();
+            let mut got = std::vec![f32::NAN; rows];
+            dots(&w, &x, &mut got);
+            for (j, g) in got.iter().enumerate() {
+                let want = dot(&w[4 * n * j..4 * n * (j + 1)], &x);
+                assert_eq!(g.to_bits(), want.to_bits(), "case {case} n {n} row {j}");
+            }
+        }
     }
 }
