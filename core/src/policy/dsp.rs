@@ -235,12 +235,19 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     true
 }
 
-/// The hidden layers' requantization on their fast path, for the first n = min(`dst.len()`,
-/// `acc.len()`, ⌊`bias.len()`/4⌋, ⌊`multiplier.len()`/4⌋, ⌊`shift.len()`/4⌋) rows:
-/// dst_j = clamp([`requantize_fast`](super::kernel::requantize_fast)(acc_j + b_j, M_j, −shift_j)
-/// − 32767, ±32767), with b, M, shift little-endian i32 words. The same integers as the Rust loop
-/// in [`QuantizedActor::forward`](super::quantized::QuantizedActor::forward) when every shift is
-/// in −31 ..= 0 (the caller's per-layer check); 22 instructions a row.
+/// The hidden layers' requantization on their fast path
+/// ([`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)) for the first
+/// n = min(`dst.len()`, `acc.len()`, ⌊`bias.len()`/4⌋, ⌊`multiplier.len()`/4⌋,
+/// ⌊`shift.len()`/4⌋) rows, 17 instructions a row.
+///
+/// Why it gives the same integers with fewer steps: with a = acc + b, q = `SMMULR`(2a, M) and
+/// e = −shift, the portable result is clamp(⌊(q − 𝟙(a < 0)𝟙(e ≥ 1) + ⌊2^e/2⌋)/2^e⌋ − 32767,
+/// ±32767). For q ≥ 0 (a ≥ 0, as M ≥ 0) the correction term is 0 and ⌊(q + ⌊2^e/2⌋)/2^e⌋ =
+/// ⌊(⌊2q/2^e⌋ + 1)/2⌋ for every e ≥ 0; for q < 0 both are ≤ 0, and the clamp at the zero point
+/// maps every r ≤ 0 to −32767. So this loop computes r = ⌊(⌊2q/2^e⌋ + 1)/2⌋ (`LSL`, `ASR` by
+/// e, `ADD`, and the last halving inside `USAT`'s shifted operand), clamps it to [0, 65535]
+/// with `USAT`, subtracts 32767 and saturates to 16 bits with `SSAT`, which turns 32768 (from
+/// r = 65535) into 32767 and so completes the clamp to ±32767.
 pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8], dst: &mut [i16]) {
     let n = dst
         .len()
@@ -254,39 +261,30 @@ pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8]
     // SAFETY: memory reads: n i32 of `acc` (aligned), n words of `bias`, `multiplier`, `shift`
     // (n ≤ len/4 each; LDR with any alignment is allowed on the M4 (UNALIGN_TRP is 0 out of
     // reset and Rust code relies on that too), and the file's words are 4-byte aligned anyway);
-    // writes: n i16 of `dst` (n ≤ dst.len(), 2-byte aligned). r6 and r7 (not allowed as
-    // operands) are saved and restored; the stack is used only for that push/pop. Flags are
-    // clobbered (no `preserves_flags`).
+    // writes: n i16 of `dst` (n ≤ dst.len(), 2-byte aligned). Registers: the operands below;
+    // no stack. Flags are clobbered (no `preserves_flags`); `USAT`/`SSAT` may set Q, which
+    // nothing reads.
     unsafe {
         asm!(
-            "push {{r6, r7}}",
-            "movw r6, #32767",
-            "movs r7, #1",
-            "movw lr, #65534",
+            "movw r11, #32767",
             "2:",
             "ldr r8, [r1], #4",
             "ldr r9, [r2], #4",
             "ldr r10, [r4], #4",
             "add r8, r8, r9",
             "ldr r9, [r3], #4",
+            "lsl r8, r8, #1",
             "rsb r10, r10, #0",
-            "lsl r12, r8, #1",
-            "smmulr r12, r12, r9",
-            "lsl r11, r7, r10",
-            "lsrs r11, r11, #1",
-            "it ne",
-            "addne r12, r12, r8, asr #31",
-            "add r12, r12, r11",
+            "smmulr r12, r8, r9",
+            "lsl r12, r12, #1",
             "asr r12, r12, r10",
-            "usat r12, #16, r12",
-            "cmp r12, lr",
-            "it hi",
-            "movhi r12, lr",
-            "sub r12, r12, r6",
+            "add r12, r12, #1",
+            "usat r12, #16, r12, asr #1",
+            "sub r12, r12, r11",
+            "ssat r12, #16, r12",
             "strh r12, [r0], #2",
             "subs r5, r5, #1",
             "bne 2b",
-            "pop {{r6, r7}}",
             inout("r0") dst.as_mut_ptr() => _,
             inout("r1") acc.as_ptr() => _,
             inout("r2") bias.as_ptr() => _,
@@ -298,7 +296,6 @@ pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8]
             out("r10") _,
             out("r11") _,
             out("r12") _,
-            out("lr") _,
             options(nostack),
         );
     }

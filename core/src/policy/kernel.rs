@@ -19,7 +19,7 @@
 //! [`MAX_WIDTH`](super::quantized::MAX_WIDTH) = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
 //! partial sum fits an i32.
 
-use super::quantized::MAX_WIDTH;
+use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
@@ -144,6 +144,66 @@ pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
     let e_pos = (half.wrapping_neg() as i32) >> 31;
     let v = q.wrapping_add((a >> 31) & e_pos);
     v.wrapping_add(half as i32) >> e
+}
+
+/// A hidden layer's requantization on its fast path, for as many rows as every slice holds:
+/// dst_j = clamp([`requantize_fast`](acc_j + b_j, M_j, −shift_j) + z, ±32767) with the zero
+/// point z = [`HIDDEN_ZERO_POINT`], b, M and shift little-endian i32 words. Only for the fast
+/// path's domain, which [`QuantizedActor`](super::quantized::QuantizedActor) checks per layer
+/// when it loads a file: every shift in −31 ..= 0, 0 ≤ M < 2³¹, |acc_j + b_j| < 2³⁰; outside it
+/// the result is some integers (no panic).
+///
+/// On the M4 one inline-assembly loop (`dsp::requantize_rows`), on x86-64 an SSE2 loop over
+/// groups of four rows (`sse2::requantize_rows`) and [`requantize_portable_rows`] for the rest,
+/// elsewhere that Rust loop alone: the same integers (public so the firmware's `kerneltest` can
+/// compare them on the target).
+pub fn requantize_hidden_rows(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &mut [i16],
+) {
+    #[cfg(veer_dsp)]
+    super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(not(veer_dsp))]
+    {
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+        let done = 0;
+        fn rest(b: &[u8], rows: usize) -> &[u8] {
+            b.get(4 * rows..).unwrap_or(&[])
+        }
+        requantize_portable_rows(
+            acc.get(done..).unwrap_or(&[]),
+            rest(bias, done),
+            rest(multiplier, done),
+            rest(shift, done),
+            dst.get_mut(done..).unwrap_or(&mut []),
+        );
+    }
+}
+
+/// [`requantize_hidden_rows`] in plain Rust, one row at a time with [`requantize_fast`].
+pub fn requantize_portable_rows(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &mut [i16],
+) {
+    let word = |w: &[u8]| i32::from_le_bytes(w.try_into().unwrap_or([0; 4]));
+    for ((((d, s), b), m), sh) in dst
+        .iter_mut()
+        .zip(acc)
+        .zip(bias.chunks_exact(4))
+        .zip(multiplier.chunks_exact(4))
+        .zip(shift.chunks_exact(4))
+    {
+        let y = requantize_fast(s.wrapping_add(word(b)), word(m), word(sh).unsigned_abs());
+        *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
+    }
 }
 
 #[cfg(test)]
@@ -392,6 +452,46 @@ pub(crate) mod tests {
             let e = rng.next() % 32;
             check(a, m, e);
             check(a & !((1 << e.saturating_sub(1)) - 1), 1 << 30, e);
+        }
+    }
+
+    #[test]
+    fn fast_requantization_rows_equal_the_row_by_row_loop() {
+        // On x86-64 the SSE2 loop over groups of four rows: every shift, multipliers at both
+        // ends of their range and 0, sums up to the domain's |acc + b| < 2³⁰, odd lengths.
+        let mut rng = Lcg(21);
+        let words = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        for case in 0..2000 {
+            let n = (rng.next() % 41) as usize;
+            let big = (1 << 30) - 1;
+            let acc: Vec<i32> = (0..n)
+                .map(|_| match rng.next() % 4 {
+                    0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
+                    _ => (rng.next() % (1 << 29)) as i32 - (1 << 28),
+                })
+                .collect();
+            let bias: Vec<i32> = acc
+                .iter()
+                .map(|a| match rng.next() % 3 {
+                    0 => big.min(big - a.abs()) * a.signum(),
+                    _ => (rng.next() % 4096) as i32 - 2048,
+                })
+                .collect();
+            let m: Vec<i32> = (0..n)
+                .map(|_| match rng.next() % 5 {
+                    0 => 0,
+                    1 => 1 << 30,
+                    2 => i32::MAX,
+                    _ => (1 << 30) + (rng.next() >> 2) as i32,
+                })
+                .collect();
+            let shift: Vec<i32> = (0..n).map(|_| -((rng.next() % 32) as i32)).collect();
+            let (b, m, s) = (words(&bias), words(&m), words(&shift));
+            let mut want = std::vec![7i16; n];
+            let mut got = want.clone();
+            requantize_portable_rows(&acc, &b, &m, &s, &mut want);
+            requantize_hidden_rows(&acc, &b, &m, &s, &mut got);
+            assert_eq!(got, want, "case {case}");
         }
     }
 }

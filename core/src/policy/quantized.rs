@@ -509,7 +509,7 @@ impl<'a> QuantizedActor<'a> {
                     let dst = b.get_mut(..rows).ok_or(Error::BadShape)?;
                     if self.fast.get(l).copied().unwrap_or(false) {
                         // No saturation and no overflow on this layer (`fast_applies`).
-                        requantize_fast_rows(acc, layer.bias, multiplier, shift, dst);
+                        kernel::requantize_hidden_rows(acc, layer.bias, multiplier, shift, dst);
                     } else {
                         let terms = dst
                             .iter_mut()
@@ -548,61 +548,6 @@ impl<'a> QuantizedActor<'a> {
             core::mem::swap(&mut a, &mut b);
         }
         Ok(())
-    }
-}
-
-/// A hidden layer's requantization on its fast path (every shift in −31 ..= 0, |acc + b| < 2³⁰:
-/// see [`fast_applies`]): dst_j = clamp(`requantize_fast`(acc_j + b_j, M_j, −shift_j) − 32767,
-/// ±32767) ([`kernel::requantize_fast`]) for as many rows as every slice holds. On the M4 one
-/// inline-assembly loop (`dsp::requantize_rows`), on x86-64 an SSE2 loop over groups of four
-/// rows (`sse2::requantize_rows`) and [`requantize_portable_rows`] for the rest, elsewhere that
-/// Rust loop alone; the same integers.
-fn requantize_fast_rows(
-    acc: &[i32],
-    bias: &[u8],
-    multiplier: &[u8],
-    shift: &[u8],
-    dst: &mut [i16],
-) {
-    #[cfg(veer_dsp)]
-    super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
-    #[cfg(not(veer_dsp))]
-    {
-        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-        let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-        let done = 0;
-        fn rest(b: &[u8], rows: usize) -> &[u8] {
-            b.get(4 * rows..).unwrap_or(&[])
-        }
-        requantize_portable_rows(
-            acc.get(done..).unwrap_or(&[]),
-            rest(bias, done),
-            rest(multiplier, done),
-            rest(shift, done),
-            dst.get_mut(done..).unwrap_or(&mut []),
-        );
-    }
-}
-
-/// [`requantize_fast_rows`] in plain Rust, one row at a time.
-#[cfg_attr(veer_dsp, allow(dead_code))]
-fn requantize_portable_rows(
-    acc: &[i32],
-    bias: &[u8],
-    multiplier: &[u8],
-    shift: &[u8],
-    dst: &mut [i16],
-) {
-    for ((((d, s), b), m), sh) in dst
-        .iter_mut()
-        .zip(acc)
-        .zip(words4(bias))
-        .zip(words4(multiplier))
-        .zip(words4(shift))
-    {
-        let y = kernel::requantize_fast(s.wrapping_add(le(b)), le(m), le(sh).unsigned_abs());
-        *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
     }
 }
 
@@ -778,46 +723,6 @@ mod tests {
                 slow.forward(&obs, &mut z).unwrap();
                 assert_eq!(y.map(f32::to_bits), z.map(f32::to_bits), "{widths:?}");
             }
-        }
-    }
-
-    #[test]
-    fn fast_requantization_rows_equal_the_row_by_row_loop() {
-        // On x86-64 the SSE2 loop over groups of four rows: every shift, multipliers at both
-        // ends of their range and 0, sums up to the domain's |acc + b| < 2³⁰, odd lengths.
-        let mut rng = Lcg(21);
-        let words = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
-        for case in 0..2000 {
-            let n = (rng.next() % 41) as usize;
-            let big = (1 << 30) - 1;
-            let acc: Vec<i32> = (0..n)
-                .map(|_| match rng.next() % 4 {
-                    0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
-                    _ => (rng.next() % (1 << 29)) as i32 - (1 << 28),
-                })
-                .collect();
-            let bias: Vec<i32> = acc
-                .iter()
-                .map(|a| match rng.next() % 3 {
-                    0 => big.min(big - a.abs()) * a.signum(),
-                    _ => (rng.next() % 4096) as i32 - 2048,
-                })
-                .collect();
-            let m: Vec<i32> = (0..n)
-                .map(|_| match rng.next() % 5 {
-                    0 => 0,
-                    1 => 1 << 30,
-                    2 => i32::MAX,
-                    _ => (1 << 30) + (rng.next() >> 2) as i32,
-                })
-                .collect();
-            let shift: Vec<i32> = (0..n).map(|_| -((rng.next() % 32) as i32)).collect();
-            let (b, m, s) = (words(&bias), words(&m), words(&shift));
-            let mut want = std::vec![7i16; n];
-            let mut got = want.clone();
-            requantize_portable_rows(&acc, &b, &m, &s, &mut want);
-            requantize_fast_rows(&acc, &b, &m, &s, &mut got);
-            assert_eq!(got, want, "case {case}");
         }
     }
 

@@ -6,6 +6,10 @@
 //! `dot_rows` on blocks of 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights,
 //! with the weights at offsets 0 (aligned: the SMLAD kernel) and 1, 2 (unaligned: the portable
 //! fallback); plus an odd `out` and a column count that is not a multiple of 4 (fallbacks).
+//! Then 400 cases of the hidden layers' requantization, `kernel::requantize_hidden_rows` (the
+//! `SMMULR`/`USAT`/`SSAT` loop here) against `requantize_portable_rows` (the Rust loop), inside
+//! the fast path's domain: every shift 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among random
+//! ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows.
 //! Prints `kerneltest: N passed, 0 failed` and exits 0, or the first mismatch and exits 1.
 //! Run: `cargo kernel-test` or `firmware-sim/firmware/run kerneltest`.
 #![no_std]
@@ -13,7 +17,9 @@
 
 use cortex_m_rt::entry;
 use panic_semihosting as _;
-use veer_core::policy::kernel::{self, packed_index, padded, portable_dot_rows};
+use veer_core::policy::kernel::{
+    self, packed_index, padded, portable_dot_rows, requantize_portable_rows,
+};
 use veer_firmware::{out, println};
 
 struct Lcg(u64);
@@ -145,6 +151,56 @@ fn main() -> ! {
         out::exit(1);
     }
     passed += 2;
+    passed += requantization(&mut rng);
     println!("kerneltest: {} passed, 0 failed", passed);
     out::exit(0)
+}
+
+/// The requantization cases (see the module docs); returns how many passed, exits on a mismatch.
+fn requantization(rng: &mut Lcg) -> u32 {
+    const N: usize = 64;
+    let big = (1i32 << 30) - 1;
+    for case in 0..400u32 {
+        let n = 1 + (rng.next() as usize) % N;
+        let (mut acc, mut bias, mut m, mut shift) =
+            ([0i32; N], [0u8; 4 * N], [0u8; 4 * N], [0u8; 4 * N]);
+        for j in 0..n {
+            let a = match rng.next() % 4 {
+                0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
+                _ => (rng.next() % (1 << 29)) as i32 - (1 << 28),
+            };
+            let b = match rng.next() % 3 {
+                0 => (big - a.abs()) * a.signum(),
+                _ => (rng.next() % 4096) as i32 - 2048,
+            };
+            let mj = match rng.next() % 5 {
+                0 => 0,
+                1 => 1 << 30,
+                2 => i32::MAX,
+                _ => (1 << 30) + (rng.next() >> 2) as i32,
+            };
+            let e = -((rng.next() % 32) as i32);
+            acc[j] = a;
+            bias[4 * j..4 * j + 4].copy_from_slice(&b.to_le_bytes());
+            m[4 * j..4 * j + 4].copy_from_slice(&mj.to_le_bytes());
+            shift[4 * j..4 * j + 4].copy_from_slice(&e.to_le_bytes());
+        }
+        let (mut got, mut want) = ([7i16; N], [7i16; N]);
+        let args = (&acc[..n], &bias[..4 * n], &m[..4 * n], &shift[..4 * n]);
+        kernel::requantize_hidden_rows(args.0, args.1, args.2, args.3, &mut got[..n]);
+        requantize_portable_rows(args.0, args.1, args.2, args.3, &mut want[..n]);
+        if let Some(j) = (0..n).find(|&j| got[j] != want[j]) {
+            println!(
+                "kerneltest: MISMATCH requantization case {} row {}: acc {} m {} -> {} vs {}",
+                case,
+                j,
+                acc[j],
+                i32::from_le_bytes([m[4 * j], m[4 * j + 1], m[4 * j + 2], m[4 * j + 3]]),
+                got[j],
+                want[j]
+            );
+            out::exit(1);
+        }
+    }
+    400
 }
