@@ -11,7 +11,7 @@
 //! Stack: the policy's scratch dominates. Painted high-water marks on the Cortex-M4F
 //! (thumbv7em, release; `firmware-sim/firmware/README.md`): 1,856 bytes for an int8 forward (two
 //! 256-byte i16 activation buffers, 512 bytes of accumulators, the DSP kernel's 256-byte input
-//! pairs), 2,292 bytes for an f32 forward (two 1 KiB vectors); building the observation adds its
+//! pairs), 2,284 bytes for an f32 forward (two 1 KiB vectors); building the observation adds its
 //! 84-byte vector and a few frames.
 
 use crate::dynamics::Dynamics;

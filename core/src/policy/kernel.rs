@@ -16,7 +16,7 @@
 //!
 //! ## Invariants of [`dot_rows`]
 //! Activations are i16 codes in [−32767, 32767] and weights in [−127, 127]; with at most
-//! [`MAX_WIDTH`](super::quantized::MAX_WIDTH) = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
+//! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
 //! partial sum fits an i32.
 
 use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};

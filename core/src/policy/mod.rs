@@ -7,8 +7,9 @@
 //! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
 //!   from the quantized input to the output layer's accumulators.
 //! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization (on
-//!   `thumbv7em-*` targets an `SMLAD` inline-assembly kernel, private module `dsp`, bit-identical
-//!   to the portable one).
+//!   `thumbv7em-*` targets `SMLAD`/`SMMULR` inline assembly, private module `dsp`; on x86-64
+//!   SSE2 intrinsics, private module `sse2`, which also holds the f32 actor's product; each the
+//!   portable Rust's integers or bits).
 //!
 //! Every policy implements [`Policy`], the one call a [`Controller`](crate::controller::Controller)
 //! makes each control period.

@@ -1,6 +1,18 @@
-//! The x86-64 kernel of [`kernel::dot_rows`](super::kernel::dot_rows): SSE2's `pmaddwd`
-//! (`_mm_madd_epi16`, eight i16 × i16 products summed in pairs into four i32) on the packed 2 × 4
-//! tiles as they are in the file.
+//! The x86-64 kernels of the actors, in SSE2 (part of the x86-64 baseline, so every x86-64 build
+//! has them: `cfg(target_feature = "sse2")`, set at compile time). Each gives exactly what the
+//! portable Rust it replaces gives (integers, or f32 bits), and the tests compare them:
+//!
+//! - `dot_rows`: [`kernel::dot_rows`](super::kernel::dot_rows), `pmaddwd` on the packed tiles
+//!   (below);
+//! - `requantize_rows`: [`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)
+//!   four rows at a time (`pmuludq` for the 64-bit products, f32 exponent bits for the per-row
+//!   powers of two);
+//! - `dots_f32`: the f32 [`Actor`](super::actor::Actor)'s matrix–vector product, four rows at a
+//!   time with the scalar loop's eight partial sums per row.
+//!
+//! ## The int8 kernel
+//! SSE2's `pmaddwd` (`_mm_madd_epi16`, eight i16 × i16 products summed in pairs into four i32)
+//! on the packed 2 × 4 tiles as they are in the file.
 //!
 //! Why explicit: the portable kernel's loops compile to `pmaddwd` with every other i16 lane zero
 //! (four products per instruction, ≈ 3× the instructions of this one), because LLVM's cost model
@@ -20,8 +32,7 @@
 #![allow(unsafe_code)]
 
 use super::actor::{add_tail, reduce};
-use super::quantized::MAX_WIDTH;
-use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT};
+use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 use core::arch::x86_64::{
     __m128, __m128i, _mm_add_epi32, _mm_add_epi64, _mm_add_ps, _mm_and_si128, _mm_andnot_si128,
     _mm_castsi128_ps, _mm_cmpgt_epi32, _mm_cvtsi32_si128, _mm_cvttps_epi32, _mm_loadl_epi64,
