@@ -59,6 +59,11 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
 /// the firmware's `kerneltest` can compare the kernels).
 pub fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     let tile_row = 2 * x.len();
+    if tile_row == 0 {
+        // No columns: every sum is empty.
+        out.fill(0);
+        return;
+    }
     let mut rows = [[0i16; MAX_WIDTH]; 2];
     for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
         let [r0, r1] = &mut rows;
@@ -312,6 +317,16 @@ pub(crate) mod tests {
             portable_dot_rows(&packed, &x, &mut want);
             dot_rows(&packed, &x, &mut got);
             assert_eq!(got, want, "case {case}: n {n} rows {rows} bytes {bytes}");
+        }
+    }
+
+    #[test]
+    fn no_columns_give_empty_sums_without_panicking() {
+        let packed = [1u8, 2, 3, 4, 5, 6, 7, 8];
+        for kernel in [dot_rows, portable_dot_rows] {
+            let mut out = [7i32; 4];
+            kernel(&packed, &[], &mut out);
+            assert_eq!(out, [0; 4]);
         }
     }
 

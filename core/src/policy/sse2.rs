@@ -45,10 +45,10 @@ use core::arch::x86_64::{
 };
 
 /// [`kernel::dot_rows`](super::kernel::dot_rows) when the shapes are the clean ones of its
-/// contract (`x.len()` a multiple of 4, at most [`MAX_WIDTH`], `out.len()` even); returns whether
-/// it ran. Rows are computed for as many whole row pairs as `packed` and `out` hold.
+/// contract (`x.len()` a multiple of 4 in 4 ..= [`MAX_WIDTH`], `out.len()` even); returns
+/// whether it ran. Rows are computed for as many whole row pairs as `packed` and `out` hold.
 pub(super) fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
-    if x.len() % 4 != 0 || x.len() > MAX_WIDTH || out.len() % 2 != 0 {
+    if x.is_empty() || x.len() % 4 != 0 || x.len() > MAX_WIDTH || out.len() % 2 != 0 {
         return false;
     }
     // Per 8-column block: the even-byte inputs, then the odd-byte inputs (a last 4-column
