@@ -19,7 +19,7 @@
 //! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
 //! partial sum fits an i32.
 
-use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
+use super::quantized::{le, ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
@@ -198,7 +198,6 @@ pub fn requantize_portable_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) {
-    let word = |w: &[u8]| i32::from_le_bytes(w.try_into().unwrap_or([0; 4]));
     for ((((d, s), b), m), sh) in dst
         .iter_mut()
         .zip(acc)
@@ -206,7 +205,7 @@ pub fn requantize_portable_rows(
         .zip(multiplier.chunks_exact(4))
         .zip(shift.chunks_exact(4))
     {
-        let y = requantize_fast(s.wrapping_add(word(b)), word(m), word(sh).unsigned_abs());
+        let y = requantize_fast(s.wrapping_add(le(b)), le(m), le(sh).unsigned_abs());
         *d = y.wrapping_add(HIDDEN_ZERO_POINT).clamp(-ACT_MAX, ACT_MAX) as i16;
     }
 }

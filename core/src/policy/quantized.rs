@@ -412,7 +412,7 @@ pub struct QuantizedActor<'a> {
 }
 
 /// The i32 of four little-endian bytes (0 for any other length).
-fn le(w: &[u8]) -> i32 {
+pub(super) fn le(w: &[u8]) -> i32 {
     match w {
         &[a, b, c, d] => i32::from_le_bytes([a, b, c, d]),
         _ => 0,

@@ -257,8 +257,8 @@ fn finish(lo: __m128, hi: __m128, row: &[u8], x: &[f32]) -> f32 {
     reduce(lanes)
 }
 
-/// The hidden layers' fast-path requantization ([`quantized`](super::quantized)'s
-/// `requantize_fast_rows`) four rows at a time: dst_j = clamp([`requantize_fast`](super::kernel::requantize_fast)(acc_j + b_j,
+/// The hidden layers' fast-path requantization
+/// ([`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)) four rows at a time: dst_j = clamp([`requantize_fast`](super::kernel::requantize_fast)(acc_j + b_j,
 /// M_j, −shift_j) − 32767, ±32767) for the first ⌊n/4⌋·4 of the n rows every slice holds;
 /// returns how many rows it wrote. Only for the fast path's domain (|acc_j + b_j| < 2³⁰,
 /// 0 ≤ M_j < 2³¹, shift_j in −31 ..= 0), where it gives the scalar function's integers.
@@ -290,7 +290,6 @@ pub(super) fn requantize_rows(
     // `acc` (as i32), `bias`, `multiplier` and `shift`, inside each (n ≤ len, ≤ len/4 words);
     // the store writes 8 bytes at dst[4g ..] (n ≤ dst.len()). All unaligned.
     unsafe {
-        let lo_words = _mm_set_epi32(0, -1, 0, -1);
         let nudge = _mm_set_epi32(0, i32::MIN, 0, i32::MIN); // 2³¹ per 64-bit lane
         let sign = _mm_set1_epi32(i32::MIN);
         let zero_point = _mm_set1_epi32(HIDDEN_ZERO_POINT);
@@ -302,7 +301,7 @@ pub(super) fn requantize_rows(
             let e = _mm_sub_epi32(_mm_setzero_si128(), load(shift.as_ptr()));
             let a2 = _mm_add_epi32(a, a);
             let q = _mm_sub_epi32(
-                high_words(mul_lanes(a2, m), nudge, 32, lo_words),
+                high_words(mul_lanes(a2, m), nudge, 32),
                 _mm_and_si128(_mm_srai_epi32(a2, 31), m),
             );
             let e_pos = _mm_cmpgt_epi32(e, _mm_setzero_si128());
@@ -315,7 +314,7 @@ pub(super) fn requantize_rows(
                 half,
             );
             let u = _mm_xor_si128(t, sign);
-            let floor = high_words(mul_lanes(u, p), _mm_setzero_si128(), 31, lo_words);
+            let floor = high_words(mul_lanes(u, p), _mm_setzero_si128(), 31);
             let y = _mm_add_epi32(_mm_sub_epi32(floor, p), zero_point);
             let packed = _mm_max_epi16(_mm_packs_epi32(y, y), act_min);
             _mm_storel_epi64(dst.as_mut_ptr().add(4 * g).cast::<__m128i>(), packed);
@@ -340,14 +339,10 @@ unsafe fn mul_lanes(a: __m128i, b: __m128i) -> (__m128i, __m128i) {
 /// Bits `k` .. `k` + 32 of each of the four 64-bit products of [`mul_lanes`] plus `add`, as four
 /// 32-bit lanes in the original order (0 < k ≤ 32).
 #[inline(always)]
-unsafe fn high_words(
-    (even, odd): (__m128i, __m128i),
-    add: __m128i,
-    k: i32,
-    lo_words: __m128i,
-) -> __m128i {
+unsafe fn high_words((even, odd): (__m128i, __m128i), add: __m128i, k: i32) -> __m128i {
     // SAFETY: SSE2 register operations (the caller's cfg).
     unsafe {
+        let lo_words = _mm_set_epi32(0, -1, 0, -1);
         let even = _mm_srl_epi64(_mm_add_epi64(even, add), _mm_cvtsi32_si128(k));
         let odd = _mm_sll_epi64(_mm_add_epi64(odd, add), _mm_cvtsi32_si128(32 - k));
         _mm_or_si128(
