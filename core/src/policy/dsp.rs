@@ -4,51 +4,50 @@
 //! Compiled only with `cfg(veer_dsp)` (set by `core/build.rs` for `thumbv7em-*`, unless
 //! `VEER_NO_DSP` is set). The scheme is the one in [`kernel`](super::kernel)'s module docs:
 //!
-//! - Once per call, the input (x₀, x₁, x₂, x₃) of every 4-column chunk becomes the halfword pairs
-//!   A = (x₀, x₂) and B = (x₁, x₃) in a stack buffer (two words per chunk, plain Rust).
-//! - One hand-written loop over the tile pairs (two rows share every input word). Per two chunks
-//!   of a row pair: one `LDM` of the four weight words W₀, W₁ (rows 2p, 2p + 1 of chunk c), W₀′,
-//!   W₁′ (chunk c + 1), one `LDM` of (A, B, A′, B′), and per weight word W
-//!   `SMLAD(SXTB16(W), A)` + `SMLAD(SXTB16(W, ROR #8), B)`: 18 instructions for 16
-//!   multiply-adds. The column loop is unrolled in full (Duff's device: the code jumps into a
-//!   chain of 32 two-chunk groups, so a row pair runs no loop counter); an odd chunk count runs
-//!   one one-chunk block first. Every product and partial sum is exact (|Σ| < 2³⁰ for any i16
-//!   input and any weight byte with at most [`MAX_WIDTH`] columns), so the result is the portable
-//!   kernel's bit for bit.
+//! - The input is read as it is: the i16 codes' word k is (x₂ₖ, x₂ₖ₊₁), the two columns of
+//!   the weight word k of a row pair (the pairs h₂ₖ, h₂ₖ₊₁).
+//! - One hand-written loop over the row pairs. Per 8 columns: one `LDM` of the four weight words
+//!   W₀ … W₃, one `LDM` of the four input words X₀ … X₃, and per word
+//!   `SMLALD(W, X)` (into the 64-bit sum S = Σ(256·B + A)) then `SMLAD(SXTB16(W), X)` (into the
+//!   32-bit sum A of row 2p alone): 14 instructions for 16 multiply-adds (18 with the byte-tile
+//!   layout of version 1, which sign-extended every byte). At the end of a row pair, row 2p is A
+//!   and row 2p + 1 is bits 8 … 39 of S − A (`SUBS`, `SBC`, `LSR`, `ORR`). The column loop is
+//!   unrolled in full (Duff's device: the code jumps into a chain of 32 eight-column groups, so a
+//!   row pair runs no loop counter); a column count that is 4 mod 8 runs one four-column block
+//!   first. Every product and partial sum is exact (|A|, |B| < 2³⁰ for any i16 input and any
+//!   weight pair with at most [`MAX_WIDTH`] columns; S in 64 bits), so the result is the
+//!   portable kernel's bit for bit.
 //!
-//! Alignment: `LDM` faults on an unaligned address even on the M4, so the weights must be
-//! 4-byte aligned (true for a `Vec<u8>` and for the firmware's aligned `include_bytes!` wrapper;
-//! plain `include_bytes!` data has alignment 1). [`dot_rows`] checks it and returns `false` (the
-//! caller then runs the portable kernel) when the weights are not aligned or the shapes are not
-//! the clean ones of the contract.
+//! Alignment: `LDM` faults on an unaligned address even on the M4, so the weights and the input
+//! must be 4-byte aligned (true for a `Vec<u8>`, for the firmware's aligned `include_bytes!`
+//! wrapper and for `QuantizedActor`'s activation buffers; plain `include_bytes!` data has
+//! alignment 1). [`dot_rows`] checks both and returns `false` (the caller then runs the portable
+//! kernel) when one is not aligned or the shapes are not the clean ones of the contract.
 #![allow(unsafe_code)]
 
 use super::quantized::MAX_WIDTH;
 use core::arch::asm;
 
-/// One two-chunk group: weights (W₀, W₁, W₀′, W₁′) → r4, r5, r8, r9; (A, B, A′, B′) →
-/// r10, r11, r12, lr; accumulators r2 (row 2p) and r3 (row 2p + 1); r7 the scratch register.
+/// One eight-column group: weight words (W₀ … W₃) → r4, r5, r8, r9; input words (X₀ … X₃) →
+/// r10, r11, r12, lr; the 64-bit sum S in r3 (low) and r7 (high), row 2p's sum A in r2. Each
+/// weight register is overwritten by its own `SXTB16` once `SMLALD` has used it.
 macro_rules! group {
     () => {
         concat!(
             "ldm.w r0!, {{r4, r5, r8, r9}}\n",
             "ldm.w r1!, {{r10, r11, r12, lr}}\n",
-            "sxtb16 r7, r4\n",
-            "smlad r2, r7, r10, r2\n",
-            "sxtb16 r4, r4, ror #8\n",
-            "smlad r2, r4, r11, r2\n",
-            "sxtb16 r7, r5\n",
-            "smlad r3, r7, r10, r3\n",
-            "sxtb16 r5, r5, ror #8\n",
-            "smlad r3, r5, r11, r3\n",
-            "sxtb16 r7, r8\n",
-            "smlad r2, r7, r12, r2\n",
-            "sxtb16 r8, r8, ror #8\n",
-            "smlad r2, r8, lr, r2\n",
-            "sxtb16 r7, r9\n",
-            "smlad r3, r7, r12, r3\n",
-            "sxtb16 r9, r9, ror #8\n",
-            "smlad r3, r9, lr, r3\n",
+            "smlald r3, r7, r4, r10\n",
+            "sxtb16 r4, r4\n",
+            "smlad r2, r4, r10, r2\n",
+            "smlald r3, r7, r5, r11\n",
+            "sxtb16 r5, r5\n",
+            "smlad r2, r5, r11, r2\n",
+            "smlald r3, r7, r8, r12\n",
+            "sxtb16 r8, r8\n",
+            "smlad r2, r8, r12, r2\n",
+            "smlald r3, r7, r9, lr\n",
+            "sxtb16 r9, r9\n",
+            "smlad r2, r9, lr, r2\n",
         )
     };
 }
@@ -92,11 +91,11 @@ macro_rules! concat_groups {
         )
     };
 }
-/// Two-chunk groups in the unrolled chain: covers 256 columns, twice [`MAX_WIDTH`].
+/// Eight-column groups in the unrolled chain: covers 256 columns, twice [`MAX_WIDTH`].
 const GROUPS: usize = 32;
-/// Bytes of machine code per group: 18 instructions, all 32-bit encodings (`LDM.W` forced;
-/// `SXTB16` and `SMLAD` have no 16-bit encoding).
-const GROUP_BYTES: usize = 72;
+/// Bytes of machine code per group: 14 instructions, all 32-bit encodings (`LDM.W` forced;
+/// `SMLALD`, `SXTB16` and `SMLAD` have no 16-bit encoding).
+const GROUP_BYTES: usize = 56;
 
 const _: () = assert!(GROUPS == 32, "concat_groups! writes 32 groups");
 
@@ -115,7 +114,7 @@ pub(crate) fn smmulr(a: i32, b: i32) -> i32 {
 /// out_j = Σᵢ w_ji·xᵢ for the row pairs of `packed` (the kernel layout with `x.len()` columns),
 /// as many pairs as both `packed` and `out` hold; exactly the portable kernel's result. Returns
 /// `false` without touching `out` if this kernel does not apply: `x.len()` not a multiple of 4
-/// in 4 ..= [`MAX_WIDTH`], `packed` not 4-byte aligned, or an odd `out.len()`.
+/// in 4 ..= [`MAX_WIDTH`], `packed` or `x` not 4-byte aligned, or an odd `out.len()`.
 pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     let cols = x.len();
     let chunks = cols / 4;
@@ -123,52 +122,46 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
         || chunks == 0
         || cols > MAX_WIDTH
         || packed.as_ptr() as usize % 4 != 0
+        || x.as_ptr() as usize % 4 != 0
         || out.len() % 2 != 0
     {
         return false;
     }
-    let pair_bytes = 8 * chunks;
+    let pair_bytes = 2 * cols;
     let pairs = (packed.len() / pair_bytes).min(out.len() / 2);
     if pairs == 0 {
         return true;
-    }
-    // (A, B) = ((x₀, x₂), (x₁, x₃)) per chunk, halfword pairs (low half first).
-    let mut xp = [0u32; MAX_WIDTH / 2];
-    for (ab, c) in xp.chunks_exact_mut(2).zip(x.chunks_exact(4)) {
-        if let ([a, b], &[x0, x1, x2, x3]) = (ab, c) {
-            let h = |v: i16| u32::from(v as u16);
-            *a = h(x0) | (h(x2) << 16);
-            *b = h(x1) | (h(x3) << 16);
-        }
     }
     let odd = chunks % 2;
     let gbytes = GROUP_BYTES * (chunks / 2);
     let w = packed.as_ptr();
     // In bounds: pairs · pair_bytes ≤ packed.len().
     let w_end = w.wrapping_add(pairs * pair_bytes);
-    // [xp, acc₀ start, acc₁ start, first target, group target, out, w_end]; the asm fills 3, 4.
+    // [x, A start, S low start, first target, group target, S high start, out, w_end]; the asm
+    // fills 3, 4.
     let mut params: [u32; 8] = [
-        xp.as_ptr() as u32,
+        x.as_ptr() as u32,
+        0,
         0,
         0,
         0,
         0,
         out.as_mut_ptr() as u32,
         w_end as u32,
-        0,
     ];
-    // SAFETY: memory reads: the weights from `w` up to `w_end` (pairs·8·chunks bytes, checked
+    // SAFETY: memory reads: the weights from `w` up to `w_end` (pairs·2·cols bytes, checked
     // ≤ packed.len() above, 4-byte aligned as LDM needs: checked above), for every pair the
-    // 2·chunks words of `xp` (chunks ≤ MAX_WIDTH/4 ≤ 2·GROUPS, so within its MAX_WIDTH/2 words;
-    // u32-aligned) and `params` (aligned u32 array). Memory writes: 2·pairs i32 of `out`
-    // (pairs ≤ out.len()/2; i32-aligned) and words 3..=5 of `params`. The jump targets are
-    // labels of this block: the chain entry lies `gbytes` = 72·⌊chunks/2⌋ ≤ 72·GROUPS bytes
-    // before label 3, i.e. on a group boundary inside the chain of GROUPS groups of exactly 72
-    // bytes (every instruction a 32-bit encoding). Label addresses come from the exact PC
-    // (`mov r4, pc` reads its own address + 4) plus label differences fixed by the assembler, not
-    // from ADR (relative to Align(PC, 4), off by 2 when the function sits at 2 mod 4). r6 and r7
-    // (not allowed as asm operands) are saved and restored around the block; the stack is used
-    // only for that push/pop. No flags are relied upon across the block.
+    // cols/2 words of `x` (4-byte aligned: checked above) and `params` (aligned u32 array).
+    // Memory writes: 2·pairs i32 of `out` (pairs ≤ out.len()/2; i32-aligned) and words 3, 4
+    // and 6 of `params`. The jump targets are labels of this block: the chain entry lies
+    // `gbytes` = 56·⌊chunks/2⌋ ≤ 56·GROUPS bytes before label 3 (chunks ≤ MAX_WIDTH/4 = 32), i.e.
+    // on a group boundary inside the chain of GROUPS groups of exactly 56 bytes (every
+    // instruction a 32-bit encoding). Label addresses come from the exact PC (`mov r4, pc` reads
+    // its own address + 4) plus label differences fixed by the assembler, not from ADR (relative
+    // to Align(PC, 4), off by 2 when the function sits at 2 mod 4). r6 and r7 (not allowed as asm
+    // operands) are saved and restored around the block; the stack is used only for that
+    // push/pop. The flags set by `SUBS` are consumed by the next `SBC`; no flags are relied upon
+    // across the block.
     unsafe {
         asm!(
             "push {{r6, r7}}",
@@ -191,30 +184,33 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
             "it ne",
             "movne r4, r5",
             "str r4, [r6, #12]",
-            // Per row pair: xp, acc₀, acc₁, first target, group target.
+            // Per row pair: x, A = 0, S = 0 (low), first target, group target, S = 0 (high).
             "2:",
-            "ldm.w r6, {{r1, r2, r3, r4, r5}}",
+            "ldm.w r6, {{r1, r2, r3, r4, r5, r7}}",
             "bx r4",
             concat_groups!(),
+            // Row 2p + 1 = bits 8 … 39 of S − A.
             "3:",
-            "ldrd r4, r5, [r6, #20]",
+            "subs r3, r3, r2",
+            "sbc r7, r7, r2, asr #31",
+            "lsr r3, r3, #8",
+            "orr r3, r3, r7, lsl #24",
+            "ldrd r4, r5, [r6, #24]",
             "stm r4!, {{r2, r3}}",
-            "str r4, [r6, #20]",
+            "str r4, [r6, #24]",
             "cmp r0, r5",
             "bne 2b",
             "b 5f",
-            // One chunk (odd chunk counts), then into the chain.
+            // Four columns (a column count of 4 mod 8), then into the chain.
             "4:",
             "ldm.w r0!, {{r8, r9}}",
             "ldm.w r1!, {{r10, r11}}",
-            "sxtb16 r7, r8",
-            "smlad r2, r7, r10, r2",
-            "sxtb16 r8, r8, ror #8",
-            "smlad r2, r8, r11, r2",
-            "sxtb16 r7, r9",
-            "smlad r3, r7, r10, r3",
-            "sxtb16 r9, r9, ror #8",
-            "smlad r3, r9, r11, r3",
+            "smlald r3, r7, r8, r10",
+            "sxtb16 r8, r8",
+            "smlad r2, r8, r10, r2",
+            "smlald r3, r7, r9, r11",
+            "sxtb16 r9, r9",
+            "smlad r2, r9, r11, r2",
             "bx r5",
             "5:",
             "pop {{r6, r7}}",

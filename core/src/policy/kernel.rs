@@ -1,34 +1,97 @@
 //! Integer kernels of the int8 actor: the packed weight layout, the exact int8 × int16
 //! matrix–vector product and TFLite's fixed-point requantization.
 //!
-//! ## Packed weight layout
-//! A layer with `rows` outputs and `cols` inputs is stored with the rows padded to an even count
-//! R = 2⌈rows/2⌉ and the columns to a multiple of four C = 4⌈cols/4⌉ (see [`padded`]), in tiles
-//! of 2 rows × 4 columns. Weight w_ji (row j, column i), a two's-complement byte in [−127, 127],
-//! is the byte at [`packed_index`]`(j, i, C)` = ((j/2)·(C/4) + i/4)·8 + (j mod 2)·4 + (i mod 4).
-//! Padding weights are 0.
+//! ## Packed weight layout (`VEERQACT` version 2)
+//! A layer with `rows` outputs and `cols` inputs is padded to R = 2⌈rows/2⌉ rows and
+//! C = 4⌈cols/4⌉ columns (see [`padded`]; padding weights are 0) and stored as R/2 × C
+//! little-endian i16 *weight pairs*, row pair by row pair: the pair of rows 2p, 2p + 1 at
+//! column i is
 //!
-//! Why this shape: the kernel walks both rows of a tile with one pass over the input, so the
-//! input words are loaded once per row pair, and each row's 4 weights of a tile are one aligned
-//! 32-bit word. On a Cortex-M4, `SXTB16` of that word gives (w₀, w₂) and of the word rotated by 8
-//! gives (w₁, w₃); `SMLAD` with the input halfword pairs (x₀, x₂) and (x₁, x₃) adds the four
-//! products. Every kernel returns the exact integer dot product, so all of them agree bit for bit.
+//! h_pi = 256·w_{2p+1,i} + w_{2p,i}, at byte [`pair_index`]`(p, i, C)` = 2·(p·C + i).
+//!
+//! With weights in [−127, 127], |h| ≤ 32639. Decoding ([`split_pair`]): w_{2p,i} is h's low byte
+//! read as an i8, and w_{2p+1,i} = (h − w_{2p,i})/256 exactly.
+//!
+//! Why this shape: a Cortex-M4 multiplies 16-bit lanes, so an int8 weight normally costs a
+//! sign-extension (`SXTB16`, two bytes per instruction) before its `SMLAD`. Here one 32-bit word
+//! holds the pairs of two consecutive columns, and the input's own i16 word (xᵢ, xᵢ₊₁) multiplies
+//! it as it is: `SMLALD` adds xᵢhᵢ + xᵢ₊₁hᵢ₊₁ = 256·B + A into a 64-bit sum, where A and B are
+//! the two products of rows 2p and 2p + 1; `SXTB16` of the word then gives row 2p's two weights
+//! and one `SMLAD` adds A alone. Three instructions per four multiply-adds instead of four, and
+//! the input needs no rearranging; at the end of the row pair, row 2p + 1 = (Σ(256·B + A) − ΣA)/256.
+//! Every kernel returns the exact integer dot product, so all of them agree bit for bit.
 //!
 //! ## Invariants of [`dot_rows`]
-//! Activations are i16 codes in [−32767, 32767] and weights in [−127, 127]; with at most
-//! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·127·32767 < 2²⁹, so every
-//! partial sum fits an i32.
+//! Activations are i16 codes in [−32767, 32767]; a pair decodes to weights w_{2p} in
+//! [−128, 127] and w_{2p+1} in [−128, 128] whatever its bits (the parser admits only
+//! [−127, 127]). With at most [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·128·32767 < 2³⁰, so every
+//! row sum and every partial sum fits an i32 (the M4's 256·B + A is kept in 64 bits).
 
 use super::quantized::{le, ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
+use crate::error::Error;
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).
 pub const fn padded(rows: usize, cols: usize) -> (usize, usize) {
     (rows.div_ceil(2) * 2, cols.div_ceil(4) * 4)
 }
 
-/// Byte index of w_ji in a packed layer with `cols_padded` columns (see the module docs).
-pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
-    ((j / 2) * (cols_padded / 4) + i / 4) * 8 + (j % 2) * 4 + i % 4
+/// Byte index of the weight pair of row pair `p` (rows 2p, 2p + 1) at column `i`, in a packed
+/// layer with `cols_padded` columns (see the module docs).
+pub const fn pair_index(p: usize, i: usize, cols_padded: usize) -> usize {
+    2 * (p * cols_padded + i)
+}
+
+/// The two bytes of the weight pair h = 256·`odd` + `even` (rows 2p + 1 and 2p), little-endian.
+pub const fn pair_bytes(even: i8, odd: i8) -> [u8; 2] {
+    (256 * odd as i16 + even as i16).to_le_bytes()
+}
+
+/// The weights (w_{2p}, w_{2p+1}) of the pair `h`: its low byte as an i8, and (h − w_{2p})/256.
+pub const fn split_pair(h: i16) -> (i32, i32) {
+    let even = h as i8 as i32;
+    (even, (h as i32 - even) >> 8)
+}
+
+/// w_ji of a packed layer with `cols_padded` columns (0 where `packed` is too short).
+pub fn packed_weight(packed: &[u8], j: usize, i: usize, cols_padded: usize) -> i32 {
+    let at = pair_index(j / 2, i, cols_padded);
+    match packed.get(at..at + 2) {
+        Some(&[lo, hi]) => {
+            let (even, odd) = split_pair(i16::from_le_bytes([lo, hi]));
+            if j % 2 == 0 {
+                even
+            } else {
+                odd
+            }
+        }
+        _ => 0,
+    }
+}
+
+/// Packs the row-major `rows` × `cols` matrix `weights` (w_ji at j·cols + i, each in
+/// [−127, 127]) into `out`, which must hold exactly the padded R·C bytes; padding is zero.
+/// [`Error::BadShape`] for other lengths or a weight of −128, and then `out` is untouched.
+pub fn pack(weights: &[i8], rows: usize, cols: usize, out: &mut [u8]) -> Result<(), Error> {
+    let (rp, cp) = padded(rows, cols);
+    if weights.len() != rows * cols
+        || out.len() != rp * cp
+        || weights.iter().any(|&w| w == i8::MIN)
+    {
+        return Err(Error::BadShape);
+    }
+    let w = |j: usize, i: usize| {
+        if j < rows && i < cols {
+            weights.get(j * cols + i).copied().unwrap_or(0)
+        } else {
+            0
+        }
+    };
+    for (p, pair_row) in out.chunks_exact_mut(2 * cp).enumerate() {
+        for (i, h) in pair_row.chunks_exact_mut(2).enumerate() {
+            h.copy_from_slice(&pair_bytes(w(2 * p, i), w(2 * p + 1, i)));
+        }
+    }
+    Ok(())
 }
 
 /// out_j = Σᵢ w_ji·xᵢ for every padded row j, exactly.
@@ -37,9 +100,9 @@ pub const fn packed_index(j: usize, i: usize, cols_padded: usize) -> usize {
 /// `out.len()` padded rows (even); `x` holds activation codes in [−32767, 32767]. Shorter slices are read
 /// as far as they go: this never panics, but the caller's shapes decide the result.
 ///
-/// On a DSP target (`cfg(veer_dsp)`: `thumbv7em-*`) this is the `SMLAD` kernel of `dsp` when the
-/// weights are 4-byte aligned and the shapes clean (`x.len()` a multiple of 4, `out.len()` even),
-/// on x86-64 the SSE2 `pmaddwd` kernel of `sse2` when the shapes are clean, else
+/// On a DSP target (`cfg(veer_dsp)`: `thumbv7em-*`) this is the `SMLALD` kernel of `dsp` when the
+/// weights and `x` are 4-byte aligned and the shapes clean (`x.len()` a multiple of 4, `out.len()`
+/// even), on x86-64 the SSE2 `pmaddwd` kernel of `sse2` when the shapes are clean, else
 /// [`portable_dot_rows`]; all give the same integers.
 pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     #[cfg(veer_dsp)]
@@ -53,31 +116,24 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
     portable_dot_rows(packed, x, out);
 }
 
-/// The portable kernel: each row pair's weights are first gathered into two contiguous i16 rows,
-/// then each row is one plain i16 × i16 → i32 dot product (vectorised by the compiler, on SSE2
-/// with only four products per `pmaddwd`: see `sse2`); exact. Same contract as [`dot_rows`] (public so
-/// the firmware's `kerneltest` can compare the kernels).
+/// The portable kernel: each row pair's weights are first split into two contiguous i16 rows,
+/// then each row is one plain i16 × i16 → i32 dot product (vectorised by the compiler); exact.
+/// Same contract as [`dot_rows`] (public so the firmware's `kerneltest` can compare the kernels).
 pub fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
-    let tile_row = 2 * x.len();
-    if tile_row == 0 {
+    let pair_row = 2 * x.len();
+    if pair_row == 0 {
         // No columns: every sum is empty.
         out.fill(0);
         return;
     }
     let mut rows = [[0i16; MAX_WIDTH]; 2];
-    for (pair, acc) in packed.chunks_exact(tile_row).zip(out.chunks_mut(2)) {
+    for (pair, acc) in packed.chunks_exact(pair_row).zip(out.chunks_mut(2)) {
         let [r0, r1] = &mut rows;
-        for ((t, a), b) in pair
-            .chunks_exact(8)
-            .zip(r0.chunks_exact_mut(4))
-            .zip(r1.chunks_exact_mut(4))
-        {
-            let (lo, hi) = t.split_at(4);
-            for (d, w) in a.iter_mut().zip(lo) {
-                *d = i16::from(*w as i8);
-            }
-            for (d, w) in b.iter_mut().zip(hi) {
-                *d = i16::from(*w as i8);
+        for ((h, a), b) in pair.chunks_exact(2).zip(r0.iter_mut()).zip(r1.iter_mut()) {
+            if let &[lo, hi] = h {
+                let (even, odd) = split_pair(i16::from_le_bytes([lo, hi]));
+                // In range: even ∈ [−128, 127], odd ∈ [−128, 128].
+                (*a, *b) = (even as i16, odd as i16);
             }
         }
         for (o, r) in acc.iter_mut().zip(&rows) {
@@ -240,21 +296,48 @@ pub(crate) mod tests {
         }
     }
 
-    /// Packs a row-major rows × cols matrix.
+    /// Packs a row-major rows × cols matrix (weights in [−127, 127]).
     pub(crate) fn pack(w: &[i8], rows: usize, cols: usize) -> Vec<u8> {
         let (rp, cp) = padded(rows, cols);
         let mut b = std::vec![0u8; rp * cp];
-        for j in 0..rp {
+        assert_eq!(super::pack(w, rows, cols, &mut b), Ok(()));
+        b
+    }
+
+    #[test]
+    fn the_layout_stores_each_row_pair_as_weight_pairs() {
+        // By the module docs' formula, written out: h = 256·w_{2p+1,i} + w_{2p,i} at 2(p·C + i).
+        let (rows, cols) = (5, 6);
+        let w: Vec<i8> = (0..rows * cols)
+            .map(|k| [127, -127, 0, 1, -1, 64, -65][k % 7])
+            .collect();
+        let packed = pack(&w, rows, cols);
+        let (rp, cp) = padded(rows, cols);
+        assert_eq!((rp, cp, packed.len()), (6, 8, 48));
+        let at = |j: usize, i: usize| if j < rows && i < cols { i32::from(w[j * cols + i]) } else { 0 };
+        for p in 0..rp / 2 {
             for i in 0..cp {
-                let v = if j < rows && i < cols {
-                    w[j * cols + i]
-                } else {
-                    0
-                };
-                b[packed_index(j, i, cp)] = v as u8;
+                let k = 2 * (p * cp + i);
+                let h = i32::from(i16::from_le_bytes([packed[k], packed[k + 1]]));
+                assert_eq!(h, 256 * at(2 * p + 1, i) + at(2 * p, i), "pair {p} column {i}");
+                assert_eq!(packed_weight(&packed, 2 * p, i, cp), at(2 * p, i));
+                assert_eq!(packed_weight(&packed, 2 * p + 1, i, cp), at(2 * p + 1, i));
             }
         }
-        b
+        // Every one of the 65536 pairs decodes to weights that re-encode to it.
+        for h in i16::MIN..=i16::MAX {
+            let (even, odd) = split_pair(h);
+            assert!((-128..=127).contains(&even) && (-128..=128).contains(&odd), "{h}");
+            assert_eq!(256 * odd + even, i32::from(h));
+        }
+        // Wrong lengths and −128 are refused, and leave the output alone.
+        let mut out = [9u8; 48];
+        assert_eq!(super::pack(&w[1..], rows, cols, &mut out), Err(Error::BadShape));
+        assert_eq!(super::pack(&w, rows, cols, &mut out[1..]), Err(Error::BadShape));
+        let mut bad = w.clone();
+        bad[3] = i8::MIN;
+        assert_eq!(super::pack(&bad, rows, cols, &mut out), Err(Error::BadShape));
+        assert_eq!(out, [9u8; 48]);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The int8 actor: file format `VEERQACT` version 1 and integer-only inference.
+//! The int8 actor: file format `VEERQACT` version 2 and integer-only inference.
 //!
 //! Weights are int8; activations are int16 codes (TFLite's "16×8" mode), because the trained
 //! actors are high-gain (pre-tanh values of ±25 are common) and int8 activations moved their
@@ -25,7 +25,7 @@
 //! | size | field |
 //! |---|---|
 //! | 8 | magic `b"VEERQACT"` |
-//! | 2 | format version, u16 = 1 |
+//! | 2 | format version, u16 = 2 (version 1, with 2 × 4 byte tiles, is no longer read: re-run `veer-train quantize`) |
 //! | 2 | number of layers L, u16 (2 ..= [`MAX_LAYERS`]) |
 //! | 16 | model name, ASCII, NUL-padded |
 //! | 10 | widths n₀ … n_L as u16, then zeros up to [`MAX_LAYERS`] + 1 entries; n_L = 2 |
@@ -37,7 +37,7 @@
 //!
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
-use super::kernel::{self, packed_index, padded};
+use super::kernel::{self, packed_weight, padded};
 use super::weights::{checked_body, name_str, read_preamble, u16_at, MAX_LAYERS, NAME_LEN};
 use super::Policy;
 use crate::error::Error;
@@ -49,7 +49,7 @@ pub const MAGIC: [u8; 8] = *b"VEERQACT";
 /// scratch buffers on the stack, the microcontroller's budget: 3 × 128 codes and accumulators.
 pub const MAX_WIDTH: usize = 128;
 /// Format version this build reads and writes.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Zero point of every hidden activation (real 0 ↔ code −32767).
 pub const HIDDEN_ZERO_POINT: i32 = -ACT_MAX;
 /// Activation codes (i16) lie in [−`ACT_MAX`, `ACT_MAX`].
@@ -109,8 +109,8 @@ impl<'a> QuantizedLayer<'a> {
     /// Weight w_ji.
     pub fn weight(&self, j: usize, i: usize) -> i8 {
         let (_, cp) = padded(self.rows, self.cols);
-        let b = self.packed.get(packed_index(j, i, cp)).copied();
-        b.map_or(0, |b| b as i8)
+        // In [−127, 127] for a parsed file (`check_values`).
+        packed_weight(self.packed, j, i, cp) as i8
     }
     /// Bias b_j (with the input zero point's term folded in).
     pub fn bias(&self, j: usize) -> i32 {
@@ -206,7 +206,10 @@ impl<'a> QuantizedWeights<'a> {
         for l in 0..self.layers {
             let layer = self.layer(l).ok_or(Error::Truncated)?;
             let rows = padded(layer.rows, layer.cols).0;
-            let ok = match layer.requant {
+            let max = i32::from(WEIGHT_MAX);
+            let weights_ok = weight_pairs(layer.packed)
+                .all(|(even, odd)| even.abs() <= max && odd.abs() <= max);
+            let ok = weights_ok && match layer.requant {
                 Requant::Hidden { multiplier, shift } => (0..rows).all(|j| {
                     let m = i32::from_le_bytes(word(multiplier, j));
                     let s = i32::from_le_bytes(word(shift, j));
@@ -360,20 +363,14 @@ pub fn write(
             return Err(Error::BadShape);
         }
         let (rp, cp) = padded(rows, cols);
-        let mut tile = [0u8; 8];
-        for pair in 0..rp / 2 {
-            for chunk in 0..cp / 4 {
-                for (t, b) in tile.iter_mut().enumerate() {
-                    let (j, i) = (2 * pair + t / 4, 4 * chunk + t % 4);
-                    let w = if j < rows && i < cols {
-                        p.weights.get(j * cols + i).copied().unwrap_or(0)
-                    } else {
-                        0
-                    };
-                    *b = w as u8;
-                }
-                put(&tile);
-            }
+        // Row pair by row pair, so the packing needs no buffer of the layer's size.
+        for first in (0..rp).step_by(2) {
+            let n = (rows - first).min(2);
+            let w = p.weights.get(first * cols..(first + n) * cols);
+            let mut buf = [0u8; 2 * MAX_WIDTH];
+            let dst = buf.get_mut(..2 * cp).ok_or(Error::BadShape)?;
+            kernel::pack(w.ok_or(Error::BadShape)?, n, cols, dst)?;
+            put(dst);
         }
         for j in 0..rp {
             put(&p.bias.get(j).copied().unwrap_or(0).to_le_bytes());
@@ -441,12 +438,9 @@ fn fast_applies(layer: &QuantizedLayer<'_>) -> bool {
         .enumerate()
         .all(|(p, pair)| {
             let mut l1 = [0u64; 2];
-            for t in pair.chunks_exact(8) {
-                for (k, w) in t.iter().enumerate() {
-                    if let Some(s) = l1.get_mut(k / 4) {
-                        *s += u64::from((*w as i8).unsigned_abs());
-                    }
-                }
+            for (even, odd) in weight_pairs(pair) {
+                l1[0] += u64::from(even.unsigned_abs());
+                l1[1] += u64::from(odd.unsigned_abs());
             }
             l1.iter().enumerate().all(|(k, s)| {
                 let bias = u64::from(layer.bias(2 * p + k).unsigned_abs());
@@ -492,21 +486,22 @@ impl<'a> QuantizedActor<'a> {
 
     /// The network output (after tanh) for `obs`, written into `out` (length 2).
     pub fn forward(&self, obs: &[f32], out: &mut [f32]) -> Result<(), Error> {
-        let mut a = [0i16; MAX_WIDTH];
-        let mut b = [0i16; MAX_WIDTH];
+        let (mut codes_a, mut codes_b) = (Codes([0; MAX_WIDTH]), Codes([0; MAX_WIDTH]));
+        // The layer's input and output; swapped as references, not as 256-byte arrays.
+        let (mut a, mut b) = (&mut codes_a, &mut codes_b);
         let mut acc = [0i32; MAX_WIDTH];
-        self.quantize_input(obs, &mut a)?;
+        self.quantize_input(obs, &mut a.0)?;
         for l in 0..self.weights.layers() {
             let layer = self.weights.layer(l).ok_or(Error::BadShape)?;
             let (rp, cp) = padded(layer.rows, layer.cols);
-            let x = a.get(..cp).ok_or(Error::BadShape)?;
+            let x = a.0.get(..cp).ok_or(Error::BadShape)?;
             let acc = acc.get_mut(..rp).ok_or(Error::BadShape)?;
             // The whole layer in one kernel call.
             kernel::dot_rows(layer.packed, x, acc);
             let rows = layer.rows;
             match layer.requant {
                 Requant::Hidden { multiplier, shift } => {
-                    let dst = b.get_mut(..rows).ok_or(Error::BadShape)?;
+                    let dst = b.0.get_mut(..rows).ok_or(Error::BadShape)?;
                     if self.fast.get(l).copied().unwrap_or(false) {
                         // No saturation and no overflow on this layer (`fast_applies`).
                         kernel::requantize_hidden_rows(acc, layer.bias, multiplier, shift, dst);
@@ -528,7 +523,7 @@ impl<'a> QuantizedActor<'a> {
                         }
                     }
                     // Padding rows, and the next layer's padding columns, read zeros.
-                    if let Some(pad) = b.get_mut(rows..padded(0, rp).1) {
+                    if let Some(pad) = b.0.get_mut(rows..padded(0, rp).1) {
                         pad.fill(0);
                     }
                 }
@@ -550,6 +545,19 @@ impl<'a> QuantizedActor<'a> {
         Ok(())
     }
 }
+
+/// The decoded weights (w_{2p,i}, w_{2p+1,i}) of consecutive weight pairs of a packed layer.
+fn weight_pairs(packed: &[u8]) -> impl Iterator<Item = (i32, i32)> + '_ {
+    packed.chunks_exact(2).map(|h| match h {
+        &[lo, hi] => kernel::split_pair(i16::from_le_bytes([lo, hi])),
+        _ => (0, 0),
+    })
+}
+
+/// A layer's activation codes, word-aligned: the M4 kernel loads them as (xᵢ, xᵢ₊₁) words with
+/// `LDM`, which faults on an unaligned address.
+#[repr(C, align(4))]
+struct Codes([i16; MAX_WIDTH]);
 
 /// Consecutive little-endian words of `b`.
 fn words4(b: &[u8]) -> core::slice::ChunksExact<'_, u8> {
@@ -803,10 +811,10 @@ mod tests {
         bad[0] = b'X';
         assert_eq!(QuantizedWeights::parse(&bad), Err(Error::BadMagic));
         let mut bad = b.clone();
-        bad[8] = 2;
+        bad[8] = 1; // the 2 × 4 byte tiles of version 1
         assert_eq!(
             QuantizedWeights::parse(&bad),
-            Err(Error::UnsupportedVersion { found: 2 })
+            Err(Error::UnsupportedVersion { found: 1 })
         );
         let mut bad = b.clone();
         bad[28 + 6] = 3; // n_L = 3 outputs
@@ -821,6 +829,16 @@ mod tests {
         let crc = crc32fast::hash(&bad[..n - 4]);
         bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
         assert_eq!(QuantizedWeights::parse(&bad), Err(Error::BadQuantization));
+        // A weight pair that decodes to −128 (0x8000) or 128 (0x7FFF), checksum valid: refused.
+        for pair in [[0x00, 0x80], [0xFF, 0x7F], [0x80, 0x00]] {
+            let mut bad = b.clone();
+            let at = HEADER_LEN + 4 * 20 + 2 * 7;
+            bad[at..at + 2].copy_from_slice(&pair);
+            let n = bad.len();
+            let crc = crc32fast::hash(&bad[..n - 4]);
+            bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
+            assert_eq!(QuantizedWeights::parse(&bad), Err(Error::BadQuantization), "{pair:?}");
+        }
         // And the actor refuses NaN observations and wrong lengths.
         let actor = QuantizedActor::from_bytes(b).unwrap();
         let mut out = [0.0; 2];

@@ -12,23 +12,20 @@
 //!
 //! ## The int8 kernel
 //! SSE2's `pmaddwd` (`_mm_madd_epi16`, eight i16 × i16 products summed in pairs into four i32)
-//! on the packed 2 × 4 tiles as they are in the file.
+//! on the weight pairs of the packed layout as they are in the file.
 //!
 //! Why explicit: the portable kernel's loops compile to `pmaddwd` with every other i16 lane zero
 //! (four products per instruction, ≈ 3× the instructions of this one), because LLVM's cost model
-//! rejects a full-width `pmaddwd` for signed 16-bit operands on the SSE2 baseline; with
-//! Rust 1.85 an explicit intrinsic is `unsafe`. SSE2 is part of the x86-64 baseline, so every
-//! x86-64 build has this path (`cfg(target_feature = "sse2")`, set at compile time).
+//! rejects a full-width `pmaddwd` for signed 16-bit operands on the SSE2 baseline. SSE2 is part
+//! of the x86-64 baseline, so every x86-64 build has this path (`cfg(target_feature = "sse2")`,
+//! set at compile time).
 //!
-//! Scheme: once per call the input of every 8-column block is rearranged into two i16 vectors
-//! matching the bytes of the block's two tiles (row 2p's four weights, then row 2p + 1's, per
-//! 4 columns): the even bytes (x₀, x₂, x₀, x₂, x₄, x₆, x₄, x₆) and the odd bytes (x₁, x₃, x₁,
-//! x₃, x₅, x₇, x₅, x₇), in a stack buffer. Per 16 weight bytes (two tiles) one unaligned load;
-//! the even bytes sign-extended to i16 by shifting each halfword left then arithmetically right
-//! by 8, the odd bytes by the right shift alone; one `pmaddwd` each with the matching input
-//! vector, giving lanes (row 2p, row 2p + 1, row 2p, row 2p + 1). Two row pairs run together
-//! and share the input loads. Every product and partial sum is exact (|Σ| < 2³⁰), so the result
-//! is the portable kernel's bit for bit.
+//! Scheme: per 8 columns of a row pair, one unaligned load of the 8 weight pairs h and one of the
+//! 8 inputs as they are. Row 2p's weights are h's low bytes, sign-extended by shifting each
+//! halfword left then arithmetically right by 8; row 2p + 1's are (h − w_{2p})/256, computed as
+//! (h >> 8) − (w_{2p} >> 15) so that no lane overflows whatever the bytes. One `pmaddwd` each
+//! with the inputs. Two row pairs run together and share the input loads. Every product and
+//! partial sum is exact (|Σ| < 2³⁰), so the result is the portable kernel's bit for bit.
 #![allow(unsafe_code)]
 
 use super::actor::{add_tail, reduce};
@@ -40,7 +37,7 @@ use core::arch::x86_64::{
     _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_packs_epi32, _mm_set1_epi16, _mm_set1_epi32,
     _mm_set_epi32, _mm_setzero_ps, _mm_setzero_si128, _mm_sll_epi64, _mm_slli_epi16,
     _mm_slli_epi32, _mm_srai_epi16, _mm_srai_epi32, _mm_srl_epi64, _mm_srli_epi64,
-    _mm_storel_epi64, _mm_storeu_ps, _mm_storeu_si128, _mm_sub_epi32, _mm_unpackhi_ps,
+    _mm_storel_epi64, _mm_storeu_ps, _mm_storeu_si128, _mm_sub_epi16, _mm_sub_epi32, _mm_unpackhi_ps,
     _mm_unpacklo_ps, _mm_xor_si128,
 };
 
@@ -51,96 +48,74 @@ pub(super) fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     if x.is_empty() || x.len() % 4 != 0 || x.len() > MAX_WIDTH || out.len() % 2 != 0 {
         return false;
     }
-    // Per 8-column block: the even-byte inputs, then the odd-byte inputs (a last 4-column
-    // block fills half of each and leaves zeros).
-    let mut split = [0i16; 2 * MAX_WIDTH];
-    for (d, c) in split.chunks_exact_mut(16).zip(x.chunks(8)) {
-        let (even, odd) = d.split_at_mut(8);
-        for ((e, o), q) in even
-            .chunks_exact_mut(4)
-            .zip(odd.chunks_exact_mut(4))
-            .zip(c.chunks_exact(4))
-        {
-            if let (&[x0, x1, x2, x3], [e0, e1, e2, e3], [o0, o1, o2, o3]) = (q, e, o) {
-                (*e0, *e1, *e2, *e3) = (x0, x2, x0, x2);
-                (*o0, *o1, *o2, *o3) = (x1, x3, x1, x3);
-            }
-        }
-    }
-    let tile_row = 2 * x.len();
-    let blocks = x.len().div_ceil(8);
-    let xs = split.get(..16 * blocks).unwrap_or(&[]);
+    let pair_row = 2 * x.len();
     let mut done = 0;
     for (o, q) in out
         .chunks_exact_mut(4)
-        .zip(packed.chunks_exact(2 * tile_row))
+        .zip(packed.chunks_exact(2 * pair_row))
     {
-        let (p0, p1) = q.split_at(tile_row);
-        let [[a, b], [c, d]] = pair_sums([p0, p1], xs);
+        let (p0, p1) = q.split_at(pair_row);
+        let [[a, b], [c, d]] = pair_sums([p0, p1], x);
         o.copy_from_slice(&[a, b, c, d]);
         done += 1;
     }
     // One row pair left over (an odd pair count, or fewer quads in `packed` than in `out`).
     let rest = packed
-        .get(2 * tile_row * done..)
-        .and_then(|p| p.get(..tile_row));
+        .get(2 * pair_row * done..)
+        .and_then(|p| p.get(..pair_row));
     if let (Some(o), Some(p)) = (out.get_mut(4 * done..4 * done + 2), rest) {
-        o.copy_from_slice(&pair_sums([p], xs)[0]);
+        o.copy_from_slice(&pair_sums([p], x)[0]);
     }
     true
 }
 
-/// The two row sums of each of the `P` row pairs (`tile_row` bytes each, `tile_row` = 2 × the
-/// column count, a multiple of 8) over the split input `xs` (16 i16 per 8-column block, the last
-/// block half used when `tile_row` is not a multiple of 16); zeros if a slice is shorter.
+/// The two row sums of each of the `P` row pairs (2·`x.len()` bytes of weight pairs each) over
+/// the input `x` (a multiple of 4 long); zeros if a slice has another length.
 #[inline(always)]
-fn pair_sums<const P: usize>(pairs: [&[u8]; P], xs: &[i16]) -> [[i32; 2]; P] {
-    let tile_row = pairs.first().map_or(0, |p| p.len());
-    let (full, half) = (tile_row / 16, tile_row % 16 == 8);
+fn pair_sums<const P: usize>(pairs: [&[u8]; P], x: &[i16]) -> [[i32; 2]; P] {
     let mut sums = [[0i32; 2]; P];
-    if pairs.iter().any(|p| p.len() != tile_row) || xs.len() < 16 * (full + usize::from(half)) {
+    if pairs.iter().any(|p| p.len() != 2 * x.len()) || x.len() % 4 != 0 {
         return sums;
     }
-    // SAFETY: SSE2 is enabled (cfg). Block c < full reads xs[16c .. 16c + 16] and bytes
-    // 16c .. 16c + 16 of each pair; the half block c = full reads xs[16c .. 16c + 16] and bytes
-    // 16c .. 16c + 8; all inside (checked above). Loads are unaligned; the stores write 4 × i32
-    // locals.
+    let (full, half) = (x.len() / 8, x.len() % 8 == 4);
+    // SAFETY: SSE2 is enabled (cfg). Block c < full reads x[8c .. 8c + 8] and bytes
+    // 16c .. 16c + 16 of each pair; the half block c = full reads x[8c .. 8c + 4] and bytes
+    // 16c .. 16c + 8; all inside (each pair is 2·x.len() bytes, checked above). Loads are
+    // unaligned; the stores write 4 × i32 locals.
     unsafe {
-        let mut acc = [_mm_setzero_si128(); P];
+        let mut acc = [[_mm_setzero_si128(); 2]; P];
         for c in 0..full {
+            let xv = _mm_loadu_si128(x.as_ptr().add(8 * c).cast::<__m128i>());
             let w = pairs.map(|p| _mm_loadu_si128(p.as_ptr().add(16 * c).cast::<__m128i>()));
-            accumulate(&mut acc, w, xs.as_ptr().add(16 * c));
+            accumulate(&mut acc, w, xv);
         }
         if half {
+            let xv = _mm_loadl_epi64(x.as_ptr().add(8 * full).cast::<__m128i>());
             let w = pairs.map(|p| _mm_loadl_epi64(p.as_ptr().add(16 * full).cast::<__m128i>()));
-            accumulate(&mut acc, w, xs.as_ptr().add(16 * full));
+            accumulate(&mut acc, w, xv);
         }
-        for (s, a) in sums.iter_mut().zip(acc) {
-            let mut lanes = [0i32; 4];
-            _mm_storeu_si128(lanes.as_mut_ptr().cast::<__m128i>(), a);
-            let [l0, l1, l2, l3] = lanes;
-            *s = [l0 + l2, l1 + l3];
+        for (s, rows) in sums.iter_mut().zip(acc) {
+            for (s, a) in s.iter_mut().zip(rows) {
+                let mut lanes = [0i32; 4];
+                _mm_storeu_si128(lanes.as_mut_ptr().cast::<__m128i>(), a);
+                *s = lanes.iter().sum();
+            }
         }
     }
     sums
 }
 
-/// acc += pmaddwd(even bytes of w, x[0 .. 8]) + pmaddwd(odd bytes of w, x[8 .. 16]) for each of
-/// the `P` weight vectors (16 bytes each).
-///
-/// # Safety
-/// SSE2 enabled; `x` valid for reading 16 i16.
+/// acc_p += (pmaddwd(w_{2p}, x), pmaddwd(w_{2p+1}, x)) for each of the `P` vectors of 8 weight
+/// pairs, the rows' weights split from the pairs as in the module docs.
 #[inline(always)]
-unsafe fn accumulate<const P: usize>(acc: &mut [__m128i; P], w: [__m128i; P], x: *const i16) {
-    // SAFETY: the caller's contract (two unaligned 8 × i16 loads at x and x + 8).
-    unsafe {
-        let even = _mm_loadu_si128(x.cast::<__m128i>());
-        let odd = _mm_loadu_si128(x.add(8).cast::<__m128i>());
-        for (a, w) in acc.iter_mut().zip(w) {
-            let we = _mm_srai_epi16(_mm_slli_epi16(w, 8), 8);
-            let wo = _mm_srai_epi16(w, 8);
-            let products = _mm_add_epi32(_mm_madd_epi16(we, even), _mm_madd_epi16(wo, odd));
-            *a = _mm_add_epi32(*a, products);
+fn accumulate<const P: usize>(acc: &mut [[__m128i; 2]; P], w: [__m128i; P], x: __m128i) {
+    for ([even_acc, odd_acc], h) in acc.iter_mut().zip(w) {
+        // SAFETY: SSE2 is enabled (cfg); register operations only.
+        unsafe {
+            let even = _mm_srai_epi16(_mm_slli_epi16(h, 8), 8);
+            let odd = _mm_sub_epi16(_mm_srai_epi16(h, 8), _mm_srai_epi16(even, 15));
+            *even_acc = _mm_add_epi32(*even_acc, _mm_madd_epi16(even, x));
+            *odd_acc = _mm_add_epi32(*odd_acc, _mm_madd_epi16(odd, x));
         }
     }
 }

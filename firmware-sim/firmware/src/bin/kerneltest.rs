@@ -18,7 +18,7 @@
 use cortex_m_rt::entry;
 use panic_semihosting as _;
 use veer_core::policy::kernel::{
-    self, packed_index, padded, portable_dot_rows, requantize_portable_rows,
+    self, pack, packed_weight, padded, portable_dot_rows, requantize_portable_rows,
 };
 use veer_firmware::{out, println};
 
@@ -44,6 +44,10 @@ static mut W: [i8; MAXW * MAXW] = [0; MAXW * MAXW];
 /// Packed weights, 4 bytes of slack in front for the unaligned cases.
 #[repr(C, align(4))]
 struct Buf([u8; MAXW * MAXW + 4]);
+/// Inputs, word-aligned like `QuantizedActor`'s (the SMLALD kernel loads them with `LDM`), one
+/// spare code for the unaligned case.
+#[repr(C, align(4))]
+struct Codes([i16; MAXW + 2]);
 static mut PACKED: Buf = Buf([0; MAXW * MAXW + 4]);
 
 fn mismatch(what: &str, case: u32, rows: usize, cols: usize, offset: usize, j: usize) -> ! {
@@ -78,8 +82,8 @@ fn main() -> ! {
             };
         }
         let (rp, cp) = padded(rows, cols);
-        let mut x = [0i16; MAXW];
-        for v in x.iter_mut().take(cols) {
+        let mut xs = Codes([0; MAXW + 2]);
+        for v in xs.0.iter_mut().take(cols) {
             *v = match (extreme, mixed, rng.next() % 3) {
                 (true, _, 0) => 32767,
                 (true, _, _) => -32767,
@@ -88,18 +92,20 @@ fn main() -> ! {
                 _ => rng.code(),
             };
         }
-        let x = &x[..cp];
-        for offset in [0usize, 1, 2] {
+        // Every fifth case with arbitrary weight bytes (pairs decoding to −128 or 128 included).
+        let raw = case % 5 == 2;
+        // Offsets 0 (the SMLALD kernel), 1, 2 of the weights and 1 of the input (the fallback).
+        for (offset, x_offset) in [(0usize, 0usize), (1, 0), (2, 0), (0, 1)] {
+            if x_offset == 1 {
+                xs.0.copy_within(0..cp, 1);
+            }
+            let x = &xs.0[x_offset..x_offset + cp];
             let p = &mut packed[offset..offset + rp * cp];
-            for j in 0..rp {
-                for i in 0..cp {
-                    let v = if j < rows && i < cols {
-                        w[j * cols + i]
-                    } else {
-                        0
-                    };
-                    p[packed_index(j, i, cp)] = v as u8;
-                }
+            if raw {
+                let mut r = Lcg(u64::from(case));
+                p.iter_mut().for_each(|b| *b = r.next() as u8);
+            } else if pack(&w[..rows * cols], rows, cols, p).is_err() {
+                mismatch("pack", case, rows, cols, offset, 0);
             }
             let p = &packed[offset..offset + rp * cp];
             let mut dsp = [i32::MIN; MAXW];
@@ -112,13 +118,12 @@ fn main() -> ! {
             }
             portable_dot_rows(p, x, &mut port[..rp]);
             for j in 0..rp {
-                let reference: i64 = if j < rows {
-                    (0..cols)
-                        .map(|i| w[j * cols + i] as i64 * x[i] as i64)
-                        .sum()
-                } else {
-                    0
+                let weight = |i: usize| match (raw, j < rows) {
+                    (true, _) => packed_weight(p, j, i, cp) as i64,
+                    (false, true) => w[j * cols + i] as i64,
+                    (false, false) => 0,
                 };
+                let reference: i64 = (0..cp).map(|i| weight(i) * x[i] as i64).sum();
                 if dsp[j] as i64 != reference {
                     mismatch("dot_rows vs i64", case, rows, cols, offset, j);
                 }
@@ -128,6 +133,9 @@ fn main() -> ! {
                 if port[j] != dsp[j] {
                     mismatch("portable", case, rows, cols, offset, j);
                 }
+            }
+            if x_offset == 1 {
+                xs.0.copy_within(1..cp + 1, 0);
             }
             passed += 1;
         }
