@@ -102,8 +102,9 @@ impl<'a> Actor<'a> {
         if obs.iter().any(|x| !x.is_finite()) {
             return Err(Error::NonFinite("observation"));
         }
-        let mut a = [0.0f32; MAX_WIDTH];
-        let mut b = [0.0f32; MAX_WIDTH];
+        let (mut buf_a, mut buf_b) = ([0.0f32; MAX_WIDTH], [0.0f32; MAX_WIDTH]);
+        // The layer's input and output; swapped as references, not as 1 KiB arrays.
+        let (mut a, mut b) = (&mut buf_a, &mut buf_b);
         if let Some(dst) = a.get_mut(..n_in) {
             dst.copy_from_slice(obs);
         }

@@ -233,8 +233,9 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
 
 /// The hidden layers' requantization on their fast path
 /// ([`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)) for the first
-/// n = min(`dst.len()`, `acc.len()`, ⌊`bias.len()`/4⌋, ⌊`multiplier.len()`/4⌋,
-/// ⌊`shift.len()`/4⌋) rows, 17 instructions a row.
+/// 2·⌊n/2⌋ of n = min(`dst.len()`, `acc.len()`, ⌊`bias.len()`/4⌋, ⌊`multiplier.len()`/4⌋,
+/// ⌊`shift.len()`/4⌋) rows, two rows per pass in 27 instructions; returns how many rows it did
+/// (0 if `acc`, `bias`, `multiplier` or `shift` is not 4-byte aligned: `LDRD` needs it).
 ///
 /// Why it gives the same integers with fewer steps: with a = acc + b, q = `SMMULR`(2a, M) and
 /// e = −shift, the portable result is clamp(⌊(q − 𝟙(a < 0)𝟙(e ≥ 1) + ⌊2^e/2⌋)/2^e⌋ − 32767,
@@ -243,42 +244,71 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
 /// maps every r ≤ 0 to −32767. So this loop computes r = ⌊(⌊2q/2^e⌋ + 1)/2⌋ (`LSL`, `ASR` by
 /// e, `ADD`, and the last halving inside `USAT`'s shifted operand), clamps it to [0, 65535]
 /// with `USAT`, subtracts 32767 and saturates to 16 bits with `SSAT`, which turns 32768 (from
-/// r = 65535) into 32767 and so completes the clamp to ±32767.
-pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8], dst: &mut [i16]) {
+/// r = 65535) into 32767 and so completes the clamp to ±32767. The two rows' codes leave as one
+/// word (`PKHBT`, `STR`).
+pub fn requantize_rows(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &mut [i16],
+) -> usize {
     let n = dst
         .len()
         .min(acc.len())
         .min(bias.len() / 4)
         .min(multiplier.len() / 4)
         .min(shift.len() / 4);
-    if n == 0 {
-        return;
+    let aligned = |p: *const u8| p as usize % 4 == 0;
+    let pairs = n / 2;
+    if pairs == 0
+        || ![
+            acc.as_ptr().cast(),
+            bias.as_ptr(),
+            multiplier.as_ptr(),
+            shift.as_ptr(),
+        ]
+        .into_iter()
+        .all(aligned)
+    {
+        return 0;
     }
-    // SAFETY: memory reads: n i32 of `acc` (aligned), n words of `bias`, `multiplier`, `shift`
-    // (n ≤ len/4 each; LDR with any alignment is allowed on the M4 (UNALIGN_TRP is 0 out of
-    // reset and Rust code relies on that too), and the file's words are 4-byte aligned anyway);
-    // writes: n i16 of `dst` (n ≤ dst.len(), 2-byte aligned). Registers: the operands below;
-    // no stack. Flags are clobbered (no `preserves_flags`); `USAT`/`SSAT` may set Q, which
-    // nothing reads.
+    // SAFETY: memory reads: 2·pairs ≤ n i32 of `acc` and as many words of `bias`, `multiplier`,
+    // `shift` (n ≤ len/4 each), all 4-byte aligned as `LDRD` needs (checked above); writes:
+    // 2·pairs ≤ n i16 of `dst` as `pairs` words (`STR` may be unaligned on the M4:
+    // UNALIGN_TRP is 0 out of reset and Rust code relies on that too). Registers: the operands
+    // below; no stack. Flags are clobbered (no `preserves_flags`); `USAT`/`SSAT` may set Q,
+    // which nothing reads.
     unsafe {
         asm!(
             "movw r11, #32767",
             "2:",
-            "ldr r8, [r1], #4",
-            "ldr r9, [r2], #4",
-            "ldr r10, [r4], #4",
-            "add r8, r8, r9",
-            "ldr r9, [r3], #4",
+            "ldrd r8, r9, [r1], #8",
+            "ldrd r10, r12, [r2], #8",
+            "add r8, r8, r10",
+            "add r9, r9, r12",
+            "ldrd r10, r12, [r3], #8",
             "lsl r8, r8, #1",
+            "lsl r9, r9, #1",
+            "smmulr r8, r8, r10",
+            "smmulr r9, r9, r12",
+            "ldrd r10, r12, [r4], #8",
             "rsb r10, r10, #0",
-            "smmulr r12, r8, r9",
-            "lsl r12, r12, #1",
-            "asr r12, r12, r10",
-            "add r12, r12, #1",
-            "usat r12, #16, r12, asr #1",
-            "sub r12, r12, r11",
-            "ssat r12, #16, r12",
-            "strh r12, [r0], #2",
+            "rsb r12, r12, #0",
+            "lsl r8, r8, #1",
+            "lsl r9, r9, #1",
+            "asr r8, r8, r10",
+            "asr r9, r9, r12",
+            "add r8, r8, #1",
+            "add r9, r9, #1",
+            "usat r8, #16, r8, asr #1",
+            "usat r9, #16, r9, asr #1",
+            "sub r8, r8, r11",
+            "sub r9, r9, r11",
+            "ssat r8, #16, r8",
+            "ssat r9, #16, r9",
+            "pkhbt r8, r8, r9, lsl #16",
+            "str r8, [r0], #4",
             "subs r5, r5, #1",
             "bne 2b",
             inout("r0") dst.as_mut_ptr() => _,
@@ -286,7 +316,7 @@ pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8]
             inout("r2") bias.as_ptr() => _,
             inout("r3") multiplier.as_ptr() => _,
             inout("r4") shift.as_ptr() => _,
-            inout("r5") n => _,
+            inout("r5") pairs => _,
             out("r8") _,
             out("r9") _,
             out("r10") _,
@@ -295,4 +325,5 @@ pub fn requantize_rows(acc: &[i32], bias: &[u8], multiplier: &[u8], shift: &[u8]
             options(nostack),
         );
     }
+    2 * pairs
 }

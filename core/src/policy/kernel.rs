@@ -73,10 +73,7 @@ pub fn packed_weight(packed: &[u8], j: usize, i: usize, cols_padded: usize) -> i
 /// [`Error::BadShape`] for other lengths or a weight of −128, and then `out` is untouched.
 pub fn pack(weights: &[i8], rows: usize, cols: usize, out: &mut [u8]) -> Result<(), Error> {
     let (rp, cp) = padded(rows, cols);
-    if weights.len() != rows * cols
-        || out.len() != rp * cp
-        || weights.iter().any(|&w| w == i8::MIN)
-    {
+    if weights.len() != rows * cols || out.len() != rp * cp || weights.contains(&i8::MIN) {
         return Err(Error::BadShape);
     }
     let w = |j: usize, i: usize| {
@@ -214,9 +211,9 @@ pub fn requantize_fast(a: i32, m: i32, e: u32) -> i32 {
 /// when it loads a file: every shift in −31 ..= 0, 0 ≤ M < 2³¹, |acc_j + b_j| < 2³⁰; outside it
 /// the result is some integers (no panic).
 ///
-/// On the M4 one inline-assembly loop (`dsp::requantize_rows`), on x86-64 an SSE2 loop over
-/// groups of four rows (`sse2::requantize_rows`) and [`requantize_portable_rows`] for the rest,
-/// elsewhere that Rust loop alone: the same integers (public so the firmware's `kerneltest` can
+/// On the M4 an inline-assembly loop over pairs of rows (`dsp::requantize_rows`, when the words
+/// are 4-byte aligned), on x86-64 an SSE2 loop over groups of four rows (`sse2::requantize_rows`),
+/// and [`requantize_portable_rows`] for the rest; elsewhere that Rust loop alone: the same integers (public so the firmware's `kerneltest` can
 /// compare them on the target).
 pub fn requantize_hidden_rows(
     acc: &[i32],
@@ -226,24 +223,21 @@ pub fn requantize_hidden_rows(
     dst: &mut [i16],
 ) {
     #[cfg(veer_dsp)]
-    super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
-    #[cfg(not(veer_dsp))]
-    {
-        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-        let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-        let done = 0;
-        fn rest(b: &[u8], rows: usize) -> &[u8] {
-            b.get(4 * rows..).unwrap_or(&[])
-        }
-        requantize_portable_rows(
-            acc.get(done..).unwrap_or(&[]),
-            rest(bias, done),
-            rest(multiplier, done),
-            rest(shift, done),
-            dst.get_mut(done..).unwrap_or(&mut []),
-        );
+    let done = super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(all(not(veer_dsp), target_arch = "x86_64", target_feature = "sse2"))]
+    let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(not(any(veer_dsp, all(target_arch = "x86_64", target_feature = "sse2"))))]
+    let done = 0;
+    fn rest(b: &[u8], rows: usize) -> &[u8] {
+        b.get(4 * rows..).unwrap_or(&[])
     }
+    requantize_portable_rows(
+        acc.get(done..).unwrap_or(&[]),
+        rest(bias, done),
+        rest(multiplier, done),
+        rest(shift, done),
+        dst.get_mut(done..).unwrap_or(&mut []),
+    );
 }
 
 /// [`requantize_hidden_rows`] in plain Rust, one row at a time with [`requantize_fast`].
@@ -314,12 +308,22 @@ pub(crate) mod tests {
         let packed = pack(&w, rows, cols);
         let (rp, cp) = padded(rows, cols);
         assert_eq!((rp, cp, packed.len()), (6, 8, 48));
-        let at = |j: usize, i: usize| if j < rows && i < cols { i32::from(w[j * cols + i]) } else { 0 };
+        let at = |j: usize, i: usize| {
+            if j < rows && i < cols {
+                i32::from(w[j * cols + i])
+            } else {
+                0
+            }
+        };
         for p in 0..rp / 2 {
             for i in 0..cp {
                 let k = 2 * (p * cp + i);
                 let h = i32::from(i16::from_le_bytes([packed[k], packed[k + 1]]));
-                assert_eq!(h, 256 * at(2 * p + 1, i) + at(2 * p, i), "pair {p} column {i}");
+                assert_eq!(
+                    h,
+                    256 * at(2 * p + 1, i) + at(2 * p, i),
+                    "pair {p} column {i}"
+                );
                 assert_eq!(packed_weight(&packed, 2 * p, i, cp), at(2 * p, i));
                 assert_eq!(packed_weight(&packed, 2 * p + 1, i, cp), at(2 * p + 1, i));
             }
@@ -327,16 +331,28 @@ pub(crate) mod tests {
         // Every one of the 65536 pairs decodes to weights that re-encode to it.
         for h in i16::MIN..=i16::MAX {
             let (even, odd) = split_pair(h);
-            assert!((-128..=127).contains(&even) && (-128..=128).contains(&odd), "{h}");
+            assert!(
+                (-128..=127).contains(&even) && (-128..=128).contains(&odd),
+                "{h}"
+            );
             assert_eq!(256 * odd + even, i32::from(h));
         }
         // Wrong lengths and −128 are refused, and leave the output alone.
         let mut out = [9u8; 48];
-        assert_eq!(super::pack(&w[1..], rows, cols, &mut out), Err(Error::BadShape));
-        assert_eq!(super::pack(&w, rows, cols, &mut out[1..]), Err(Error::BadShape));
+        assert_eq!(
+            super::pack(&w[1..], rows, cols, &mut out),
+            Err(Error::BadShape)
+        );
+        assert_eq!(
+            super::pack(&w, rows, cols, &mut out[1..]),
+            Err(Error::BadShape)
+        );
         let mut bad = w.clone();
         bad[3] = i8::MIN;
-        assert_eq!(super::pack(&bad, rows, cols, &mut out), Err(Error::BadShape));
+        assert_eq!(
+            super::pack(&bad, rows, cols, &mut out),
+            Err(Error::BadShape)
+        );
         assert_eq!(out, [9u8; 48]);
     }
 

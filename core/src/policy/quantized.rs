@@ -207,18 +207,19 @@ impl<'a> QuantizedWeights<'a> {
             let layer = self.layer(l).ok_or(Error::Truncated)?;
             let rows = padded(layer.rows, layer.cols).0;
             let max = i32::from(WEIGHT_MAX);
-            let weights_ok = weight_pairs(layer.packed)
-                .all(|(even, odd)| even.abs() <= max && odd.abs() <= max);
-            let ok = weights_ok && match layer.requant {
-                Requant::Hidden { multiplier, shift } => (0..rows).all(|j| {
-                    let m = i32::from_le_bytes(word(multiplier, j));
-                    let s = i32::from_le_bytes(word(shift, j));
-                    (m == 0 || m >= 1 << 30) && (-31..=30).contains(&s)
-                }),
-                Requant::Output { scale } => {
-                    (0..rows).all(|j| f32::from_le_bytes(word(scale, j)).is_finite())
-                }
-            };
+            let weights_ok =
+                weight_pairs(layer.packed).all(|(even, odd)| even.abs() <= max && odd.abs() <= max);
+            let ok = weights_ok
+                && match layer.requant {
+                    Requant::Hidden { multiplier, shift } => (0..rows).all(|j| {
+                        let m = i32::from_le_bytes(word(multiplier, j));
+                        let s = i32::from_le_bytes(word(shift, j));
+                        (m == 0 || m >= 1 << 30) && (-31..=30).contains(&s)
+                    }),
+                    Requant::Output { scale } => {
+                        (0..rows).all(|j| f32::from_le_bytes(word(scale, j)).is_finite())
+                    }
+                };
             if !ok {
                 return Err(Error::BadQuantization);
             }
@@ -837,7 +838,11 @@ mod tests {
             let n = bad.len();
             let crc = crc32fast::hash(&bad[..n - 4]);
             bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
-            assert_eq!(QuantizedWeights::parse(&bad), Err(Error::BadQuantization), "{pair:?}");
+            assert_eq!(
+                QuantizedWeights::parse(&bad),
+                Err(Error::BadQuantization),
+                "{pair:?}"
+            );
         }
         // And the actor refuses NaN observations and wrong lengths.
         let actor = QuantizedActor::from_bytes(b).unwrap();

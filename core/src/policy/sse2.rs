@@ -37,8 +37,8 @@ use core::arch::x86_64::{
     _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_packs_epi32, _mm_set1_epi16, _mm_set1_epi32,
     _mm_set_epi32, _mm_setzero_ps, _mm_setzero_si128, _mm_sll_epi64, _mm_slli_epi16,
     _mm_slli_epi32, _mm_srai_epi16, _mm_srai_epi32, _mm_srl_epi64, _mm_srli_epi64,
-    _mm_storel_epi64, _mm_storeu_ps, _mm_storeu_si128, _mm_sub_epi16, _mm_sub_epi32, _mm_unpackhi_ps,
-    _mm_unpacklo_ps, _mm_xor_si128,
+    _mm_storel_epi64, _mm_storeu_ps, _mm_storeu_si128, _mm_sub_epi16, _mm_sub_epi32,
+    _mm_unpackhi_ps, _mm_unpacklo_ps, _mm_xor_si128,
 };
 
 /// [`kernel::dot_rows`](super::kernel::dot_rows) when the shapes are the clean ones of its

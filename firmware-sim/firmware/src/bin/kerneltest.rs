@@ -1,15 +1,19 @@
 //! The DSP kernel against the portable kernel and an i64 reference, on the target.
 //!
 //! 400 random shapes (rows 1..=256, columns 1..=128; every fifth case at the extremes: weights
-//! ±127 and inputs ±32767, the largest |Σ wx| the contract allows, and every fifth of the others
-//! mixing ±32767 into random inputs), each through `kernel::dot_rows` (the SMLAD kernel here),
-//! `dot_rows` on blocks of 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights,
-//! with the weights at offsets 0 (aligned: the SMLAD kernel) and 1, 2 (unaligned: the portable
-//! fallback); plus an odd `out` and a column count that is not a multiple of 4 (fallbacks).
+//! ±127 and inputs ±32767, the largest |Σ wx| the contract allows; every fifth mixing ±32767
+//! into random inputs; every fifth with arbitrary weight bytes, pairs decoding to −128 and 128
+//! included), each through `kernel::dot_rows` (the SMLALD kernel here), `dot_rows` on blocks of
+//! 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights, with the weights at
+//! offsets 0 (aligned: the SMLALD kernel) and 1, 2 (unaligned: the portable fallback), and the
+//! input at offset 1 code (unaligned: the fallback); plus an odd `out` and a column count that
+//! is not a multiple of 4 (fallbacks).
 //! Then 400 cases of the hidden layers' requantization, `kernel::requantize_hidden_rows` (the
-//! `SMMULR`/`USAT`/`SSAT` loop here) against `requantize_portable_rows` (the Rust loop), inside
-//! the fast path's domain: every shift 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among random
-//! ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows.
+//! two-row `SMMULR`/`USAT`/`SSAT` loop here) against `requantize_portable_rows` (the Rust loop),
+//! inside the fast path's domain: every shift 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among
+//! random ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows (odd
+//! counts end in the Rust loop), the words aligned and, in every fourth case, at offset 1
+//! (the Rust loop throughout).
 //! Prints `kerneltest: N passed, 0 failed` and exits 0, or the first mismatch and exits 1.
 //! Run: `cargo kernel-test` or `firmware-sim/firmware/run kerneltest`.
 #![no_std]
@@ -165,13 +169,24 @@ fn main() -> ! {
 }
 
 /// The requantization cases (see the module docs); returns how many passed, exits on a mismatch.
+/// Little-endian words, 4-byte aligned (the `LDRD` loop needs it), one word of slack.
+#[repr(C, align(4))]
+struct Words([u8; 4 * 64 + 4]);
+
 fn requantization(rng: &mut Lcg) -> u32 {
     const N: usize = 64;
     let big = (1i32 << 30) - 1;
     for case in 0..400u32 {
         let n = 1 + (rng.next() as usize) % N;
-        let (mut acc, mut bias, mut m, mut shift) =
-            ([0i32; N], [0u8; 4 * N], [0u8; 4 * N], [0u8; 4 * N]);
+        // Every fourth case with the words at offset 1 (unaligned: the Rust loop instead).
+        let o = usize::from(case % 4 == 3);
+        let mut acc = [0i32; N];
+        let (mut bias_w, mut m_w, mut shift_w) = (
+            Words([0; 4 * N + 4]),
+            Words([0; 4 * N + 4]),
+            Words([0; 4 * N + 4]),
+        );
+        let (bias, m, shift) = (&mut bias_w.0[o..], &mut m_w.0[o..], &mut shift_w.0[o..]);
         for j in 0..n {
             let a = match rng.next() % 4 {
                 0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
