@@ -5,18 +5,19 @@
 //! `VEER_NO_DSP` is set). The scheme is the one in [`kernel`](super::kernel)'s module docs:
 //!
 //! - The input is read as it is: the i16 codes' word k is (x₂ₖ, x₂ₖ₊₁), the two columns of
-//!   the weight word k of a row pair (the pairs h₂ₖ, h₂ₖ₊₁).
+//!   the weight word k of a row pair (the pairs h₂ₖ, h₂ₖ₊₁). Once per call, `sum_codes` adds
+//!   Σᵢxᵢ (one `SMLAD` with (1, 1) per word).
 //! - One hand-written loop over the row pairs. Per 8 columns: one `LDM` of the four weight words
-//!   W₀ … W₃, one `LDM` of the four input words X₀ … X₃, and per word
-//!   `SMLALD(W, X)` (into the 64-bit sum S = Σ(256·B + A)) then `SMLAD(SXTB16(W), X)` (into the
-//!   32-bit sum A of row 2p alone): 14 instructions for 16 multiply-adds (18 with the byte-tile
-//!   layout of version 1, which sign-extended every byte). At the end of a row pair, row 2p is A
-//!   and row 2p + 1 is bits 8 … 39 of S − A (`SUBS`, `SBC`, `LSR`, `ORR`). The column loop is
-//!   unrolled in full (Duff's device: the code jumps into a chain of 32 eight-column groups, so a
-//!   row pair runs no loop counter); a column count that is 4 mod 8 runs one four-column block
-//!   first. Every product and partial sum is exact (|A|, |B| < 2³⁰ for any i16 input and any
-//!   weight pair with at most [`MAX_WIDTH`] columns; S in 64 bits), so the result is the
-//!   portable kernel's bit for bit.
+//!   W₀ … W₃, one `LDM` of the four input words X₀ … X₃, and per word `SMLALD(W, X)` (into the
+//!   64-bit sum S = Σ(256·B + A′)) then `SMLAD(UXTB16(W), X)` (into the 32-bit sum A′ of row 2p's
+//!   offset bytes alone): 14 instructions for 16 multiply-adds (18 with the byte tiles of version
+//!   1, which sign-extended every byte). Both sums start at −128·Σᵢxᵢ, so at the end of a row
+//!   pair row 2p is the A′ sum and row 2p + 1 is bits 8 … 39 of S − A′ (`SUBS`, `SBC`, `LSR`,
+//!   `ORR`). The column loop is unrolled in full (Duff's device: the code jumps into a chain of 32
+//!   eight-column groups, so a row pair runs no loop counter); a column count that is 4 mod 8
+//!   runs one four-column block first. Every product and partial sum is exact (the bounds of
+//!   [`kernel`](super::kernel)'s invariants; S in 64 bits), so the result is the portable
+//!   kernel's bit for bit.
 //!
 //! Alignment: `LDM` faults on an unaligned address even on the M4, so the weights and the input
 //! must be 4-byte aligned (true for a `Vec<u8>`, for the firmware's aligned `include_bytes!`
@@ -29,24 +30,24 @@ use super::quantized::MAX_WIDTH;
 use core::arch::asm;
 
 /// One eight-column group: weight words (W₀ … W₃) → r4, r5, r8, r9; input words (X₀ … X₃) →
-/// r10, r11, r12, lr; the 64-bit sum S in r3 (low) and r7 (high), row 2p's sum A in r2. Each
-/// weight register is overwritten by its own `SXTB16` once `SMLALD` has used it.
+/// r10, r11, r12, lr; the 64-bit sum S in r3 (low) and r7 (high), row 2p's sum A′ in r2. Each
+/// weight register is overwritten by its own `UXTB16` once `SMLALD` has used it.
 macro_rules! group {
     () => {
         concat!(
             "ldm.w r0!, {{r4, r5, r8, r9}}\n",
             "ldm.w r1!, {{r10, r11, r12, lr}}\n",
             "smlald r3, r7, r4, r10\n",
-            "sxtb16 r4, r4\n",
+            "uxtb16 r4, r4\n",
             "smlad r2, r4, r10, r2\n",
             "smlald r3, r7, r5, r11\n",
-            "sxtb16 r5, r5\n",
+            "uxtb16 r5, r5\n",
             "smlad r2, r5, r11, r2\n",
             "smlald r3, r7, r8, r12\n",
-            "sxtb16 r8, r8\n",
+            "uxtb16 r8, r8\n",
             "smlad r2, r8, r12, r2\n",
             "smlald r3, r7, r9, lr\n",
-            "sxtb16 r9, r9\n",
+            "uxtb16 r9, r9\n",
             "smlad r2, r9, lr, r2\n",
         )
     };
@@ -94,7 +95,7 @@ macro_rules! concat_groups {
 /// Eight-column groups in the unrolled chain: covers 256 columns, twice [`MAX_WIDTH`].
 const GROUPS: usize = 32;
 /// Bytes of machine code per group: 14 instructions, all 32-bit encodings (`LDM.W` forced;
-/// `SMLALD`, `SXTB16` and `SMLAD` have no 16-bit encoding).
+/// `SMLALD`, `UXTB16` and `SMLAD` have no 16-bit encoding).
 const GROUP_BYTES: usize = 56;
 
 const _: () = assert!(GROUPS == 32, "concat_groups! writes 32 groups");
@@ -137,15 +138,17 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     let w = packed.as_ptr();
     // In bounds: pairs · pair_bytes ≤ packed.len().
     let w_end = w.wrapping_add(pairs * pair_bytes);
-    // [x, A start, S low start, first target, group target, S high start, out, w_end]; the asm
+    // Both sums start at −128·Σx (|·| ≤ 2²⁹), S sign-extended to 64 bits.
+    let start = sum_codes(x).wrapping_mul(-128);
+    // [x, A′ start, S low start, first target, group target, S high start, out, w_end]; the asm
     // fills 3, 4.
     let mut params: [u32; 8] = [
         x.as_ptr() as u32,
+        start as u32,
+        start as u32,
         0,
         0,
-        0,
-        0,
-        0,
+        (start >> 31) as u32,
         out.as_mut_ptr() as u32,
         w_end as u32,
     ];
@@ -184,12 +187,12 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
             "it ne",
             "movne r4, r5",
             "str r4, [r6, #12]",
-            // Per row pair: x, A = 0, S = 0 (low), first target, group target, S = 0 (high).
+            // Per row pair: x, A′ and S (low) start, first target, group target, S (high) start.
             "2:",
             "ldm.w r6, {{r1, r2, r3, r4, r5, r7}}",
             "bx r4",
             concat_groups!(),
-            // Row 2p + 1 = bits 8 … 39 of S − A.
+            // Row 2p = A′; row 2p + 1 = bits 8 … 39 of S − A′.
             "3:",
             "subs r3, r3, r2",
             "sbc r7, r7, r2, asr #31",
@@ -206,10 +209,10 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
             "ldm.w r0!, {{r8, r9}}",
             "ldm.w r1!, {{r10, r11}}",
             "smlald r3, r7, r8, r10",
-            "sxtb16 r8, r8",
+            "uxtb16 r8, r8",
             "smlad r2, r8, r10, r2",
             "smlald r3, r7, r9, r11",
-            "sxtb16 r9, r9",
+            "uxtb16 r9, r9",
             "smlad r2, r9, r11, r2",
             "bx r5",
             "5:",
@@ -229,6 +232,48 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
         );
     }
     true
+}
+
+/// Σᵢxᵢ of `x` (4-byte aligned, a non-zero multiple of 4 long: [`dot_rows`] checks), one `SMLAD`
+/// with (1, 1) per word: 6 instructions per 8 codes.
+fn sum_codes(x: &[i16]) -> i32 {
+    let sum: i32;
+    // SAFETY: memory reads: the x.len()/2 words of `x` (x.len() a multiple of 4, 4-byte aligned
+    // as `LDM` needs: the caller checked both), as ⌊x.len()/8⌋ blocks of four words and, when
+    // x.len() is 4 mod 8, one block of two first. Registers: the operands below; no stack.
+    // Flags are clobbered (`LSRS`, `SUBS`); `SMLAD` may set Q, which nothing reads.
+    unsafe {
+        asm!(
+            "mov.w r3, #0x00010001",
+            "movs r2, #0",
+            "lsrs r1, r1, #3",
+            "bcc 2f",
+            "ldm.w r0!, {{r8, r9}}",
+            "smlad r2, r8, r3, r2",
+            "smlad r2, r9, r3, r2",
+            "2:",
+            "cbz r1, 4f",
+            "3:",
+            "ldm.w r0!, {{r8, r9, r10, r11}}",
+            "smlad r2, r8, r3, r2",
+            "smlad r2, r9, r3, r2",
+            "smlad r2, r10, r3, r2",
+            "smlad r2, r11, r3, r2",
+            "subs r1, r1, #1",
+            "bne 3b",
+            "4:",
+            inout("r0") x.as_ptr() => _,
+            inout("r1") x.len() => _,
+            out("r2") sum,
+            out("r3") _,
+            out("r8") _,
+            out("r9") _,
+            out("r10") _,
+            out("r11") _,
+            options(nostack, readonly),
+        );
+    }
+    sum
 }
 
 /// The hidden layers' requantization on their fast path

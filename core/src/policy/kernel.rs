@@ -3,29 +3,34 @@
 //!
 //! ## Packed weight layout (`VEERQACT` version 2)
 //! A layer with `rows` outputs and `cols` inputs is padded to R = 2⌈rows/2⌉ rows and
-//! C = 4⌈cols/4⌉ columns (see [`padded`]; padding weights are 0) and stored as R/2 × C
-//! little-endian i16 *weight pairs*, row pair by row pair: the pair of rows 2p, 2p + 1 at
-//! column i is
+//! C = 4⌈cols/4⌉ columns (see [`padded`]; padding weights are 0) and stored as R/2 × C *weight
+//! pairs* of two bytes, row pair by row pair: the pair of rows 2p, 2p + 1 at column i is at
+//! byte [`pair_index`]`(p, i, C)` = 2·(p·C + i) and holds
 //!
-//! h_pi = 256·w_{2p+1,i} + w_{2p,i}, at byte [`pair_index`]`(p, i, C)` = 2·(p·C + i).
+//! - byte 0: w_{2p,i} + 128 (offset binary, in [1, 255] for weights in [−127, 127]);
+//! - byte 1: w_{2p+1,i} (two's complement),
 //!
-//! With weights in [−127, 127], |h| ≤ 32639. Decoding ([`split_pair`]): w_{2p,i} is h's low byte
-//! read as an i8, and w_{2p+1,i} = (h − w_{2p,i})/256 exactly.
+//! so that, read as a little-endian i16, the pair is h = 256·w_{2p+1,i} + (w_{2p,i} + 128).
+//! Every byte pair decodes to one (w_{2p}, w_{2p+1}) in [−128, 127]² ([`split_pair`]); a parsed
+//! file holds only [−127, 127].
 //!
 //! Why this shape: a Cortex-M4 multiplies 16-bit lanes, so an int8 weight normally costs a
 //! sign-extension (`SXTB16`, two bytes per instruction) before its `SMLAD`. Here one 32-bit word
 //! holds the pairs of two consecutive columns, and the input's own i16 word (xᵢ, xᵢ₊₁) multiplies
-//! it as it is: `SMLALD` adds xᵢhᵢ + xᵢ₊₁hᵢ₊₁ = 256·B + A into a 64-bit sum, where A and B are
-//! the two products of rows 2p and 2p + 1; `SXTB16` of the word then gives row 2p's two weights
-//! and one `SMLAD` adds A alone. Three instructions per four multiply-adds instead of four, and
-//! the input needs no rearranging; at the end of the row pair, row 2p + 1 = (Σ(256·B + A) − ΣA)/256.
-//! Every kernel returns the exact integer dot product, so all of them agree bit for bit.
+//! it as it is: `SMLALD` adds xᵢhᵢ + xᵢ₊₁hᵢ₊₁ = 256·B + A′ into a 64-bit sum, where B is the
+//! two products of row 2p + 1 and A′ = A + 128·(xᵢ + xᵢ₊₁) those of row 2p on the offset bytes;
+//! `UXTB16` of the word gives the two offset bytes and one `SMLAD` adds A′ alone. Three
+//! instructions per four multiply-adds instead of four, and the input needs no rearranging. At
+//! the end of a row pair, row 2p + 1 = (Σ(256·B + A′) − ΣA′)/256 and row 2p = ΣA′ − 128·Σᵢxᵢ,
+//! where Σᵢxᵢ is summed once per call. On x86-64 the offset makes the split two instructions
+//! (a mask and an arithmetic shift). Every kernel returns the exact integer dot product, so all of
+//! them agree bit for bit, for any bytes.
 //!
 //! ## Invariants of [`dot_rows`]
-//! Activations are i16 codes in [−32767, 32767]; a pair decodes to weights w_{2p} in
-//! [−128, 127] and w_{2p+1} in [−128, 128] whatever its bits (the parser admits only
-//! [−127, 127]). With at most [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·128·32767 < 2³⁰, so every
-//! row sum and every partial sum fits an i32 (the M4's 256·B + A is kept in 64 bits).
+//! Activations are i16 codes in [−32767, 32767], weights decode to [−128, 127]. With at most
+//! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·128·32767 = 2²⁹, |ΣA′| ≤ 128·255·32767 < 2³¹ and
+//! 128·|Σᵢxᵢ| ≤ 2²⁹, so every row sum and every partial sum fits an i32 (the M4's 256·B + A′ is
+//! kept in 64 bits).
 
 use super::quantized::{le, ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 use crate::error::Error;
@@ -41,15 +46,15 @@ pub const fn pair_index(p: usize, i: usize, cols_padded: usize) -> usize {
     2 * (p * cols_padded + i)
 }
 
-/// The two bytes of the weight pair h = 256·`odd` + `even` (rows 2p + 1 and 2p), little-endian.
+/// The two bytes of the weight pair of w_{2p} = `even` and w_{2p+1} = `odd`:
+/// [`even` + 128, `odd`].
 pub const fn pair_bytes(even: i8, odd: i8) -> [u8; 2] {
-    (256 * odd as i16 + even as i16).to_le_bytes()
+    [(even as u8) ^ 0x80, odd as u8]
 }
 
-/// The weights (w_{2p}, w_{2p+1}) of the pair `h`: its low byte as an i8, and (h − w_{2p})/256.
-pub const fn split_pair(h: i16) -> (i32, i32) {
-    let even = h as i8 as i32;
-    (even, (h as i32 - even) >> 8)
+/// The weights (w_{2p}, w_{2p+1}) of the weight pair `[lo, hi]`: (lo − 128, hi as an i8).
+pub const fn split_pair([lo, hi]: [u8; 2]) -> (i32, i32) {
+    (lo as i32 - 128, hi as i8 as i32)
 }
 
 /// w_ji of a packed layer with `cols_padded` columns (0 where `packed` is too short).
@@ -57,7 +62,7 @@ pub fn packed_weight(packed: &[u8], j: usize, i: usize, cols_padded: usize) -> i
     let at = pair_index(j / 2, i, cols_padded);
     match packed.get(at..at + 2) {
         Some(&[lo, hi]) => {
-            let (even, odd) = split_pair(i16::from_le_bytes([lo, hi]));
+            let (even, odd) = split_pair([lo, hi]);
             if j % 2 == 0 {
                 even
             } else {
@@ -128,8 +133,8 @@ pub fn portable_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
         let [r0, r1] = &mut rows;
         for ((h, a), b) in pair.chunks_exact(2).zip(r0.iter_mut()).zip(r1.iter_mut()) {
             if let &[lo, hi] = h {
-                let (even, odd) = split_pair(i16::from_le_bytes([lo, hi]));
-                // In range: even ∈ [−128, 127], odd ∈ [−128, 128].
+                let (even, odd) = split_pair([lo, hi]);
+                // In range: both in [−128, 127].
                 (*a, *b) = (even as i16, odd as i16);
             }
         }
@@ -300,7 +305,8 @@ pub(crate) mod tests {
 
     #[test]
     fn the_layout_stores_each_row_pair_as_weight_pairs() {
-        // By the module docs' formula, written out: h = 256·w_{2p+1,i} + w_{2p,i} at 2(p·C + i).
+        // By the module docs' formula, written out: bytes (w_{2p,i} + 128, w_{2p+1,i}) at
+        // 2(p·C + i), i.e. the i16 h = 256·w_{2p+1,i} + w_{2p,i} + 128.
         let (rows, cols) = (5, 6);
         let w: Vec<i8> = (0..rows * cols)
             .map(|k| [127, -127, 0, 1, -1, 64, -65][k % 7])
@@ -321,21 +327,22 @@ pub(crate) mod tests {
                 let h = i32::from(i16::from_le_bytes([packed[k], packed[k + 1]]));
                 assert_eq!(
                     h,
-                    256 * at(2 * p + 1, i) + at(2 * p, i),
+                    256 * at(2 * p + 1, i) + at(2 * p, i) + 128,
                     "pair {p} column {i}"
                 );
                 assert_eq!(packed_weight(&packed, 2 * p, i, cp), at(2 * p, i));
                 assert_eq!(packed_weight(&packed, 2 * p + 1, i, cp), at(2 * p + 1, i));
             }
         }
-        // Every one of the 65536 pairs decodes to weights that re-encode to it.
-        for h in i16::MIN..=i16::MAX {
-            let (even, odd) = split_pair(h);
+        // Every one of the 65536 byte pairs decodes to weights that encode to it again.
+        for h in 0..=u16::MAX {
+            let bytes = h.to_le_bytes();
+            let (even, odd) = split_pair(bytes);
             assert!(
-                (-128..=127).contains(&even) && (-128..=128).contains(&odd),
+                (-128..=127).contains(&even) && (-128..=127).contains(&odd),
                 "{h}"
             );
-            assert_eq!(256 * odd + even, i32::from(h));
+            assert_eq!(pair_bytes(even as i8, odd as i8), bytes);
         }
         // Wrong lengths and −128 are refused, and leave the output alone.
         let mut out = [9u8; 48];

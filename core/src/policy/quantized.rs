@@ -550,7 +550,7 @@ impl<'a> QuantizedActor<'a> {
 /// The decoded weights (w_{2p,i}, w_{2p+1,i}) of consecutive weight pairs of a packed layer.
 fn weight_pairs(packed: &[u8]) -> impl Iterator<Item = (i32, i32)> + '_ {
     packed.chunks_exact(2).map(|h| match h {
-        &[lo, hi] => kernel::split_pair(i16::from_le_bytes([lo, hi])),
+        &[lo, hi] => kernel::split_pair([lo, hi]),
         _ => (0, 0),
     })
 }
@@ -830,8 +830,8 @@ mod tests {
         let crc = crc32fast::hash(&bad[..n - 4]);
         bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
         assert_eq!(QuantizedWeights::parse(&bad), Err(Error::BadQuantization));
-        // A weight pair that decodes to −128 (0x8000) or 128 (0x7FFF), checksum valid: refused.
-        for pair in [[0x00, 0x80], [0xFF, 0x7F], [0x80, 0x00]] {
+        // A weight pair with a −128 (byte 0 = 0 or byte 1 = 0x80), checksum valid: refused.
+        for pair in [[0x00, 0x00], [0x80, 0x80], [0x00, 0x80]] {
             let mut bad = b.clone();
             let at = HEADER_LEN + 4 * 20 + 2 * 7;
             bad[at..at + 2].copy_from_slice(&pair);

@@ -21,11 +21,12 @@
 //! set at compile time).
 //!
 //! Scheme: per 8 columns of a row pair, one unaligned load of the 8 weight pairs h and one of the
-//! 8 inputs as they are. Row 2p's weights are h's low bytes, sign-extended by shifting each
-//! halfword left then arithmetically right by 8; row 2p + 1's are (h − w_{2p})/256, computed as
-//! (h >> 8) − (w_{2p} >> 15) so that no lane overflows whatever the bytes. One `pmaddwd` each
-//! with the inputs. Two row pairs run together and share the input loads. Every product and
-//! partial sum is exact (|Σ| < 2³⁰), so the result is the portable kernel's bit for bit.
+//! 8 inputs as they are. Row 2p + 1's weights are h's high bytes, sign-extended by one arithmetic
+//! shift right by 8; row 2p's offset bytes w + 128 are h's low bytes, by one mask. One `pmaddwd`
+//! each with the inputs; row 2p's sums then lose 128·Σᵢxᵢ, summed once per call. Two row pairs
+//! run together and share the input loads, and their four sums leave in one vector (a 4 × 4
+//! transpose folded into the last additions). Every product and partial sum is exact
+//! (|Σ| < 2³¹), so the result is the portable kernel's bit for bit.
 #![allow(unsafe_code)]
 
 use super::actor::{add_tail, reduce};
@@ -35,10 +36,10 @@ use core::arch::x86_64::{
     _mm_castsi128_ps, _mm_cmpgt_epi32, _mm_cvtsi32_si128, _mm_cvttps_epi32, _mm_loadl_epi64,
     _mm_loadu_ps, _mm_loadu_si128, _mm_madd_epi16, _mm_max_epi16, _mm_movehl_ps, _mm_movelh_ps,
     _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_packs_epi32, _mm_set1_epi16, _mm_set1_epi32,
-    _mm_set_epi32, _mm_setzero_ps, _mm_setzero_si128, _mm_sll_epi64, _mm_slli_epi16,
-    _mm_slli_epi32, _mm_srai_epi16, _mm_srai_epi32, _mm_srl_epi64, _mm_srli_epi64,
-    _mm_storel_epi64, _mm_storeu_ps, _mm_storeu_si128, _mm_sub_epi16, _mm_sub_epi32,
-    _mm_unpackhi_ps, _mm_unpacklo_ps, _mm_xor_si128,
+    _mm_set_epi32, _mm_setzero_ps, _mm_setzero_si128, _mm_sll_epi64, _mm_slli_epi32,
+    _mm_srai_epi16, _mm_srai_epi32, _mm_srl_epi64, _mm_srli_epi64, _mm_storel_epi64, _mm_storeu_ps,
+    _mm_storeu_si128, _mm_sub_epi32, _mm_unpackhi_epi32, _mm_unpackhi_epi64, _mm_unpackhi_ps,
+    _mm_unpacklo_epi32, _mm_unpacklo_epi64, _mm_unpacklo_ps, _mm_xor_si128,
 };
 
 /// [`kernel::dot_rows`](super::kernel::dot_rows) when the shapes are the clean ones of its
@@ -49,14 +50,17 @@ pub(super) fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
         return false;
     }
     let pair_row = 2 * x.len();
+    // Subtracted from row 2p's sums over the offset bytes (|128·Σx| ≤ 2²⁹).
+    let k: i32 = 128 * x.iter().map(|&v| i32::from(v)).sum::<i32>();
     let mut done = 0;
     for (o, q) in out
         .chunks_exact_mut(4)
         .zip(packed.chunks_exact(2 * pair_row))
     {
         let (p0, p1) = q.split_at(pair_row);
-        let [[a, b], [c, d]] = pair_sums([p0, p1], x);
-        o.copy_from_slice(&[a, b, c, d]);
+        let sums = row_sums(pair_sums([p0, p1], x), k);
+        // SAFETY: SSE2 is enabled (cfg); one unaligned store of 4 i32 into the 4-element `o`.
+        unsafe { _mm_storeu_si128(o.as_mut_ptr().cast::<__m128i>(), sums) };
         done += 1;
     }
     // One row pair left over (an odd pair count, or fewer quads in `packed` than in `out`).
@@ -64,26 +68,33 @@ pub(super) fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
         .get(2 * pair_row * done..)
         .and_then(|p| p.get(..pair_row));
     if let (Some(o), Some(p)) = (out.get_mut(4 * done..4 * done + 2), rest) {
-        o.copy_from_slice(&pair_sums([p], x)[0]);
+        let [acc] = pair_sums([p], x);
+        // SAFETY: SSE2 is enabled (cfg); a zero vector, and one 8-byte store of the two lower
+        // i32 lanes into the 2-element `o`.
+        unsafe {
+            let sums = row_sums([acc, [_mm_setzero_si128(); 2]], k);
+            _mm_storel_epi64(o.as_mut_ptr().cast::<__m128i>(), sums);
+        }
     }
     true
 }
 
-/// The two row sums of each of the `P` row pairs (2·`x.len()` bytes of weight pairs each) over
-/// the input `x` (a multiple of 4 long); zeros if a slice has another length.
+/// The accumulators (row 2p, row 2p + 1) of each of the `P` row pairs (2·`x.len()` bytes of
+/// weight pairs each) over the input `x` (a multiple of 4 long): row j's sum is the sum of its
+/// vector's four lanes. Zeros if a slice has another length.
 #[inline(always)]
-fn pair_sums<const P: usize>(pairs: [&[u8]; P], x: &[i16]) -> [[i32; 2]; P] {
-    let mut sums = [[0i32; 2]; P];
+fn pair_sums<const P: usize>(pairs: [&[u8]; P], x: &[i16]) -> [[__m128i; 2]; P] {
+    // SAFETY: SSE2 is enabled (cfg); register operations only.
+    let mut acc = unsafe { [[_mm_setzero_si128(); 2]; P] };
     if pairs.iter().any(|p| p.len() != 2 * x.len()) || x.len() % 4 != 0 {
-        return sums;
+        return acc;
     }
     let (full, half) = (x.len() / 8, x.len() % 8 == 4);
     // SAFETY: SSE2 is enabled (cfg). Block c < full reads x[8c .. 8c + 8] and bytes
     // 16c .. 16c + 16 of each pair; the half block c = full reads x[8c .. 8c + 4] and bytes
     // 16c .. 16c + 8; all inside (each pair is 2·x.len() bytes, checked above). Loads are
-    // unaligned; the stores write 4 × i32 locals.
+    // unaligned.
     unsafe {
-        let mut acc = [[_mm_setzero_si128(); 2]; P];
         for c in 0..full {
             let xv = _mm_loadu_si128(x.as_ptr().add(8 * c).cast::<__m128i>());
             let w = pairs.map(|p| _mm_loadu_si128(p.as_ptr().add(16 * c).cast::<__m128i>()));
@@ -94,26 +105,33 @@ fn pair_sums<const P: usize>(pairs: [&[u8]; P], x: &[i16]) -> [[i32; 2]; P] {
             let w = pairs.map(|p| _mm_loadl_epi64(p.as_ptr().add(16 * full).cast::<__m128i>()));
             accumulate(&mut acc, w, xv);
         }
-        for (s, rows) in sums.iter_mut().zip(acc) {
-            for (s, a) in s.iter_mut().zip(rows) {
-                let mut lanes = [0i32; 4];
-                _mm_storeu_si128(lanes.as_mut_ptr().cast::<__m128i>(), a);
-                *s = lanes.iter().sum();
-            }
-        }
     }
-    sums
+    acc
 }
 
-/// acc_p += (pmaddwd(w_{2p}, x), pmaddwd(w_{2p+1}, x)) for each of the `P` vectors of 8 weight
-/// pairs, the rows' weights split from the pairs as in the module docs.
+/// The four row sums (rows 2p, 2p + 1, 2p + 2, 2p + 3) of two row pairs' accumulators, in one
+/// vector: a 4 × 4 transpose folded into the additions, then −`k` on the even rows.
+#[inline(always)]
+fn row_sums([[e0, o0], [e1, o1]]: [[__m128i; 2]; 2], k: i32) -> __m128i {
+    // SAFETY: SSE2 is enabled (cfg); register operations only.
+    unsafe {
+        // (Σ lanes 0, 2 and Σ lanes 1, 3 of e and o, interleaved): (e₀₂, o₀₂, e₁₃, o₁₃).
+        let half = |e, o| _mm_add_epi32(_mm_unpacklo_epi32(e, o), _mm_unpackhi_epi32(e, o));
+        let (s0, s1) = (half(e0, o0), half(e1, o1));
+        let sums = _mm_add_epi32(_mm_unpacklo_epi64(s0, s1), _mm_unpackhi_epi64(s0, s1));
+        _mm_sub_epi32(sums, _mm_set_epi32(0, k, 0, k))
+    }
+}
+
+/// acc_p += (pmaddwd(w_{2p} + 128, x), pmaddwd(w_{2p+1}, x)) for each of the `P` vectors of 8
+/// weight pairs, the bytes split as in the module docs.
 #[inline(always)]
 fn accumulate<const P: usize>(acc: &mut [[__m128i; 2]; P], w: [__m128i; P], x: __m128i) {
     for ([even_acc, odd_acc], h) in acc.iter_mut().zip(w) {
         // SAFETY: SSE2 is enabled (cfg); register operations only.
         unsafe {
-            let even = _mm_srai_epi16(_mm_slli_epi16(h, 8), 8);
-            let odd = _mm_sub_epi16(_mm_srai_epi16(h, 8), _mm_srai_epi16(even, 15));
+            let even = _mm_and_si128(h, _mm_set1_epi16(0xFF));
+            let odd = _mm_srai_epi16(h, 8);
             *even_acc = _mm_add_epi32(*even_acc, _mm_madd_epi16(even, x));
             *odd_acc = _mm_add_epi32(*odd_acc, _mm_madd_epi16(odd, x));
         }
