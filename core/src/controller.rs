@@ -9,10 +9,10 @@
 //! an [`Error`], never a panic and never a command.
 //!
 //! Stack: the policy's scratch dominates. Painted high-water marks on the Cortex-M4F
-//! (thumbv7em, release; `firmware-sim/firmware/README.md`): 1,856 bytes for an int8 forward (two
-//! 256-byte i16 activation buffers, 512 bytes of accumulators, the DSP kernel's 256-byte input
-//! pairs), 2,284 bytes for an f32 forward (two 1 KiB vectors); building the observation adds its
-//! 84-byte vector and a few frames.
+//! (thumbv7em, release; `firmware-sim/firmware/README.md`): 1,816 bytes for an int8 forward (two
+//! 256-byte i16 activation buffers, 512 bytes of accumulators, frames), 2,284 bytes for an f32
+//! forward (two 1 KiB vectors); building the observation adds its 84-byte vector and a few
+//! frames.
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;

@@ -398,9 +398,9 @@ pub fn write(
 /// The int8 actor over a parsed `VEERQACT` file.
 ///
 /// Stack use of [`forward`](QuantizedActor::forward): two i16 activation buffers and one i32
-/// accumulator buffer of [`MAX_WIDTH`] entries (1 KiB) plus frames, and on the Cortex-M4 the DSP
-/// kernel's 256-byte input-pair buffer (measured: `firmware-sim/firmware/README.md`; on x86-64 the
-/// SSE2 kernel's 512-byte doubled input, like the portable kernel's two 256-byte rows).
+/// accumulator buffer of [`MAX_WIDTH`] entries (1 KiB) plus frames; the DSP and SSE2 kernels read
+/// the input in place, the portable kernel adds its two 256-byte rows (measured on the M4:
+/// 1,816 bytes, `firmware-sim/firmware/README.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantizedActor<'a> {
     weights: QuantizedWeights<'a>,

@@ -63,16 +63,21 @@ fn main() -> ! {
     // The kernel alone, per layer (all row pairs).
     let mut macs = 0u32;
     let mut kernel_total = 0u32;
-    let x = [5i16; 256];
+    // Word-aligned like `QuantizedActor`'s buffers (else the DSP kernel falls back).
+    #[repr(C, align(4))]
+    struct Codes([i16; 256]);
+    let x = Codes([5; 256]);
+    let x = &x.0;
     let mut acc = [0i32; 256];
     for l in 0..q.weights().layers() {
         if let Some(layer) = q.weights().layer(l) {
             let (rp, cp) = padded(layer.rows(), layer.cols());
             let k = measure::instructions(100, || {
+                // `black_box` on the output too, or the portable kernel's work is dead code.
                 kernel::dot_rows(
                     black_box(layer.packed()),
                     black_box(&x[..cp]),
-                    &mut acc[..rp],
+                    black_box(&mut acc[..rp]),
                 );
             });
             macs += (rp * cp) as u32;
