@@ -31,7 +31,7 @@
 //! | 10 | widths n₀ … n_L as u16, then zeros up to [`MAX_LAYERS`] + 1 entries; n_L = 2 |
 //! | 2 | zero |
 //! | 4·n₀ | input scales sᵢ, f32 (finite, > 0) |
-//! | per hidden layer | packed weights (R·C bytes, [`kernel`](super::kernel) layout), bias i32 × R, multiplier M i32 × R (0 or in [2³⁰, 2³¹)), shift i32 × R (−31 ..= 30) |
+//! | per hidden layer | packed weights (R·C bytes, [`kernel`] layout), bias i32 × R, multiplier M i32 × R (0 or in [2³⁰, 2³¹)), shift i32 × R (−31 ..= 30) |
 //! | output layer | packed weights (R·C bytes), bias i32 × R, scale f32 × R (finite) |
 //! | 4 | CRC-32 (IEEE, as zlib) of every byte before it |
 //!
@@ -102,7 +102,7 @@ impl<'a> QuantizedLayer<'a> {
     pub fn cols(&self) -> usize {
         self.cols
     }
-    /// The packed weight bytes (R·C, [`kernel`](super::kernel) layout).
+    /// The packed weight bytes (R·C, [`kernel`] layout).
     pub fn packed(&self) -> &'a [u8] {
         self.packed
     }
@@ -291,7 +291,7 @@ impl<'a> QuantizedWeights<'a> {
     }
 }
 
-/// One layer's parameters for [`write`], row-major and unpadded.
+/// One layer's parameters for [`write()`], row-major and unpadded.
 #[derive(Debug, Clone, Copy)]
 pub struct LayerParams<'p> {
     /// w_ji at `j·cols + i`, in [−127, 127].
