@@ -298,12 +298,7 @@ pub fn requantize_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) -> usize {
-    let n = dst
-        .len()
-        .min(acc.len())
-        .min(bias.len() / 4)
-        .min(multiplier.len() / 4)
-        .min(shift.len() / 4);
+    let n = super::kernel::rows_in_all(acc, bias, multiplier, shift, dst);
     let aligned = |p: *const u8| p as usize % 4 == 0;
     let pairs = n / 2;
     if pairs == 0

@@ -271,14 +271,7 @@ pub(super) fn requantize_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) -> usize {
-    let n = dst
-        .len()
-        .min(acc.len())
-        .min(bias.len() / 4)
-        .min(multiplier.len() / 4)
-        .min(shift.len() / 4)
-        / 4
-        * 4;
+    let n = super::kernel::rows_in_all(acc, bias, multiplier, shift, dst) / 4 * 4;
     // SAFETY: SSE2 is enabled (cfg). For group g < n/4, the loads read 16 bytes at byte 16g of
     // `acc` (as i32), `bias`, `multiplier` and `shift`, inside each (n ≤ len, ≤ len/4 words);
     // the store writes 8 bytes at dst[4g ..] (n ≤ dst.len()). All unaligned.
