@@ -2,7 +2,7 @@
 //! has them: `cfg(target_feature = "sse2")`, set at compile time). Each gives exactly what the
 //! portable Rust it replaces gives (integers, or f32 bits), and the tests compare them:
 //!
-//! - `dot_rows`: [`kernel::dot_rows`](super::kernel::dot_rows), `pmaddwd` on the packed tiles
+//! - `dot_rows`: [`kernel::dot_rows`](super::kernel::dot_rows), `pmaddwd` on the weight pairs
 //!   (below);
 //! - `requantize_rows`: [`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)
 //!   four rows at a time (`pmuludq` for the 64-bit products, f32 exponent bits for the per-row
