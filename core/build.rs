@@ -1,5 +1,5 @@
 //! Sets `cfg(veer_dsp)` on targets with the Armv7E-M DSP extension (Cortex-M4/M7: the
-//! `thumbv7em-*` triples), where `policy::kernel` uses the SMLAD kernel of `policy::dsp`.
+//! `thumbv7em-*` triples), where `policy::kernel` uses the SMLALD kernel of `policy::dsp`.
 //!
 //! Why not `cfg(target_feature = "dsp")`: on stable Rust the Arm target features are not exposed
 //! to `cfg` (`rustc --print cfg --target thumbv7em-none-eabihf` lists no `target_feature` at all),

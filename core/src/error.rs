@@ -36,8 +36,8 @@ pub enum Error {
     BadShape,
     /// A weights file whose CRC-32 does not match its contents.
     Checksum,
-    /// An int8 actor file with a scale that is not finite and positive, a multiplier outside
-    /// [2³⁰, 2³¹) (and not 0), or a shift outside −31 ..= 30.
+    /// An int8 actor file with a weight of −128, a scale that is not finite and positive, a
+    /// multiplier outside [2³⁰, 2³¹) (and not 0), or a shift outside −31 ..= 30.
     BadQuantization,
     /// An input vector of the wrong length for the policy.
     WrongInputLen {
@@ -73,7 +73,7 @@ impl fmt::Display for Error {
             Error::Checksum => write!(f, "weights file checksum mismatch (corrupted)"),
             Error::BadQuantization => write!(
                 f,
-                "int8 actor file has an invalid scale, multiplier or shift"
+                "int8 actor file has an invalid weight, scale, multiplier or shift"
             ),
             Error::WrongInputLen { expected, given } => {
                 write!(f, "policy takes {expected} inputs, {given} given")

@@ -12,8 +12,8 @@
 //!   64-bit sum S = Σ(256·B + A′)) then `SMLAD(UXTB16(W), X)` (into the 32-bit sum A′ of row 2p's
 //!   offset bytes alone): 14 instructions for 16 multiply-adds (18 with the byte tiles of version
 //!   1, which sign-extended every byte). Both sums start at −128·Σᵢxᵢ, so at the end of a row
-//!   pair row 2p is the A′ sum and row 2p + 1 is bits 8 … 39 of S − A′ (`SUBS`, `SBC`, `LSR`,
-//!   `ORR`). The column loop is unrolled in full (Duff's device: the code jumps into a chain of 32
+//!   pair the 32-bit sum is row 2p itself (A′ − 128·Σᵢxᵢ = A) and row 2p + 1 is bits 8 … 39 of
+//!   the difference of the two sums (`SUBS`, `SBC`, `LSR`, `ORR`). The column loop is unrolled in full (Duff's device: the code jumps into a chain of 32
 //!   eight-column groups, so a row pair runs no loop counter); a column count that is 4 mod 8
 //!   runs one four-column block first. Every product and partial sum is exact (the bounds of
 //!   [`kernel`](super::kernel)'s invariants; S in 64 bits), so the result is the portable
@@ -139,7 +139,8 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     // In bounds: pairs · pair_bytes ≤ packed.len().
     let w_end = w.wrapping_add(pairs * pair_bytes);
     // Both sums start at −128·Σx (|·| ≤ 2²⁹), S sign-extended to 64 bits.
-    let start = sum_codes(x).wrapping_mul(-128);
+    // SAFETY: `x` is 4-byte aligned (checked above).
+    let start = unsafe { sum_codes(x) }.wrapping_mul(-128);
     // [x, A′ start, S low start, first target, group target, S high start, out, w_end]; the asm
     // fills 3, 4.
     let mut params: [u32; 8] = [
@@ -234,13 +235,16 @@ pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     true
 }
 
-/// Σᵢxᵢ of `x` (4-byte aligned, a non-zero multiple of 4 long: [`dot_rows`] checks), one `SMLAD`
-/// with (1, 1) per word: 6 instructions per 8 codes.
-fn sum_codes(x: &[i16]) -> i32 {
+/// Σᵢxᵢ of the first 4·⌊`x.len()`/4⌋ codes, one `SMLAD` with (1, 1) per word: 7 instructions
+/// per 8 codes.
+///
+/// # Safety
+/// `x` must be 4-byte aligned (`LDM` faults otherwise); [`dot_rows`] checks it before calling.
+unsafe fn sum_codes(x: &[i16]) -> i32 {
     let sum: i32;
-    // SAFETY: memory reads: the x.len()/2 words of `x` (x.len() a multiple of 4, 4-byte aligned
-    // as `LDM` needs: the caller checked both), as ⌊x.len()/8⌋ blocks of four words and, when
-    // x.len() is 4 mod 8, one block of two first. Registers: the operands below; no stack.
+    // SAFETY: memory reads: the first 2·⌊x.len()/4⌋ words of `x` (4-byte aligned as `LDM`
+    // needs: the caller's contract), as ⌊x.len()/8⌋ blocks of four words and, when bit 2 of
+    // x.len() is set, one block of two first. Registers: the operands below; no stack.
     // Flags are clobbered (`LSRS`, `SUBS`); `SMLAD` may set Q, which nothing reads.
     unsafe {
         asm!(
@@ -279,7 +283,7 @@ fn sum_codes(x: &[i16]) -> i32 {
 /// The hidden layers' requantization on their fast path
 /// ([`kernel::requantize_hidden_rows`](super::kernel::requantize_hidden_rows)) for the first
 /// 2·⌊n/2⌋ of n = min(`dst.len()`, `acc.len()`, ⌊`bias.len()`/4⌋, ⌊`multiplier.len()`/4⌋,
-/// ⌊`shift.len()`/4⌋) rows, two rows per pass in 27 instructions; returns how many rows it did
+/// ⌊`shift.len()`/4⌋) rows, two rows per pass in 28 instructions; returns how many rows it did
 /// (0 if `acc`, `bias`, `multiplier` or `shift` is not 4-byte aligned: `LDRD` needs it).
 ///
 /// Why it gives the same integers with fewer steps: with a = acc + b, q = `SMMULR`(2a, M) and

@@ -28,7 +28,7 @@
 //!
 //! ## Invariants of [`dot_rows`]
 //! Activations are i16 codes in [−32767, 32767], weights decode to [−128, 127]. With at most
-//! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·128·32767 = 2²⁹, |ΣA′| ≤ 128·255·32767 < 2³¹ and
+//! [`MAX_WIDTH`] = 128 columns |Σ wx| ≤ 128·128·32767 < 2²⁹, |ΣA′| ≤ 128·255·32767 < 2³¹ and
 //! 128·|Σᵢxᵢ| ≤ 2²⁹, so every row sum and every partial sum fits an i32 (the M4's 256·B + A′ is
 //! kept in 64 bits).
 
@@ -107,15 +107,26 @@ pub fn pack(weights: &[i8], rows: usize, cols: usize, out: &mut [u8]) -> Result<
 /// even), on x86-64 the SSE2 `pmaddwd` kernel of `sse2` when the shapes are clean, else
 /// [`portable_dot_rows`]; all give the same integers.
 pub fn dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) {
+    if !target_dot_rows(packed, x, out) {
+        portable_dot_rows(packed, x, out);
+    }
+}
+
+/// The target's own kernel of [`dot_rows`] alone (the DSP kernel on `cfg(veer_dsp)`, SSE2 on
+/// x86-64): returns whether it ran; `false`, with `out` untouched, on other targets and outside
+/// its contract (unclean shapes; on the M4 also unaligned weights or input). Public so that
+/// tests can tell that the fast path really ran and not its portable fallback.
+pub fn target_dot_rows(packed: &[u8], x: &[i16], out: &mut [i32]) -> bool {
     #[cfg(veer_dsp)]
-    if super::dsp::dot_rows(packed, x, out) {
-        return;
-    }
-    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-    if super::sse2::dot_rows(packed, x, out) {
-        return;
-    }
-    portable_dot_rows(packed, x, out);
+    let ran = super::dsp::dot_rows(packed, x, out);
+    #[cfg(all(not(veer_dsp), target_arch = "x86_64", target_feature = "sse2"))]
+    let ran = super::sse2::dot_rows(packed, x, out);
+    #[cfg(not(any(veer_dsp, all(target_arch = "x86_64", target_feature = "sse2"))))]
+    let ran = {
+        let _ = (packed, x, out);
+        false
+    };
+    ran
 }
 
 /// The portable kernel: each row pair's weights are first split into two contiguous i16 rows,
@@ -227,12 +238,7 @@ pub fn requantize_hidden_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) {
-    #[cfg(veer_dsp)]
-    let done = super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
-    #[cfg(all(not(veer_dsp), target_arch = "x86_64", target_feature = "sse2"))]
-    let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
-    #[cfg(not(any(veer_dsp, all(target_arch = "x86_64", target_feature = "sse2"))))]
-    let done = 0;
+    let done = target_requantize_rows(acc, bias, multiplier, shift, dst);
     fn rest(b: &[u8], rows: usize) -> &[u8] {
         b.get(4 * rows..).unwrap_or(&[])
     }
@@ -243,6 +249,28 @@ pub fn requantize_hidden_rows(
         rest(shift, done),
         dst.get_mut(done..).unwrap_or(&mut []),
     );
+}
+
+/// The target's own loop of [`requantize_hidden_rows`] alone (the M4's two-row asm loop, SSE2's
+/// four-row loop): the leading rows it did (a multiple of 2 or 4; 0 on other targets and, on the
+/// M4, for unaligned words); the caller does the rest. Public so that tests can tell that it ran.
+pub fn target_requantize_rows(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &mut [i16],
+) -> usize {
+    #[cfg(veer_dsp)]
+    let done = super::dsp::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(all(not(veer_dsp), target_arch = "x86_64", target_feature = "sse2"))]
+    let done = super::sse2::requantize_rows(acc, bias, multiplier, shift, dst);
+    #[cfg(not(any(veer_dsp, all(target_arch = "x86_64", target_feature = "sse2"))))]
+    let done = {
+        let _ = (acc, bias, multiplier, shift, dst);
+        0
+    };
+    done
 }
 
 /// The rows that every slice of a requantization call holds: min(`dst.len()`, `acc.len()`, and
@@ -378,7 +406,7 @@ pub(crate) mod tests {
 
     #[test]
     fn dot_rows_equals_an_i64_reference_on_random_shapes() {
-        // `dot_rows` (on x86-64 the SSE2 kernel, on a DSP target the SMLAD one) and the portable
+        // `dot_rows` (on x86-64 the SSE2 kernel, on a DSP target the SMLALD one) and the portable
         // kernel it falls back to, each against the reference.
         type Kernel = fn(&[u8], &[i16], &mut [i32]);
         let kernels: [(&str, Kernel); 2] =
@@ -387,21 +415,33 @@ pub(crate) mod tests {
         for case in 0..300 {
             let rows = 1 + (rng.next() % 130) as usize;
             let cols = 1 + (rng.next() % 128) as usize;
-            // Every fifth case at the extremes: the largest |Σ wx| the invariants allow.
-            let extreme = case % 5 == 0;
+            // Every fifth case at the extremes, in turn: ±127 at random against −32767; all +127
+            // against +32767 (the largest Σ wx, and on the M4 the largest sum over the offset
+            // bytes, 128·255·32767); all −127 against +32767 (the most negative Σ wx).
+            let extreme = (case % 5 == 0).then_some(case / 5 % 3);
             let w: Vec<i8> = (0..rows * cols)
                 .map(|_| match (extreme, rng.next() % 2) {
-                    (true, 0) => 127,
-                    (true, _) => -127,
-                    _ => rng.weight(),
+                    (Some(0), 0) | (Some(1), _) => 127,
+                    (Some(_), _) => -127,
+                    (None, _) => rng.weight(),
                 })
                 .collect();
             let (rp, cp) = padded(rows, cols);
             let mut x = std::vec![0i16; cp];
             for v in x.iter_mut().take(cols) {
-                *v = if extreme { -32767 } else { rng.code() };
+                *v = match extreme {
+                    Some(0) => -32767,
+                    Some(_) => 32767,
+                    None => rng.code(),
+                };
             }
             let packed = pack(&w, rows, cols);
+            // On x86-64 the SSE2 kernel takes every one of these shapes itself.
+            #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+            assert!(
+                target_dot_rows(&packed, &x, &mut std::vec![0; rp]),
+                "case {case}"
+            );
             for (name, kernel) in kernels {
                 let mut out = std::vec![i32::MIN; rp];
                 kernel(&packed, &x, &mut out);
@@ -428,7 +468,8 @@ pub(crate) mod tests {
             let n = 1 + (rng.next() % 140) as usize;
             let rows = 1 + (rng.next() % 20) as usize;
             let bytes = (rng.next() as usize) % (2 * n * rows + 16);
-            let packed: Vec<u8> = (0..bytes).map(|_| rng.weight() as u8).collect();
+            // Any bytes: weight pairs with −128 on either row included.
+            let packed: Vec<u8> = (0..bytes).map(|_| rng.next() as u8).collect();
             let x: Vec<i16> = (0..n).map(|_| rng.code()).collect();
             let mut want = std::vec![7i32; rows];
             let mut got = want.clone();

@@ -7,7 +7,7 @@
 //! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
 //!   from the quantized input to the output layer's accumulators.
 //! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization (on
-//!   `thumbv7em-*` targets `SMLAD`/`SMMULR` inline assembly, private module `dsp`; on x86-64
+//!   `thumbv7em-*` targets `SMLALD`/`SMLAD`/`SMMULR` inline assembly, private module `dsp`; on x86-64
 //!   SSE2 intrinsics, private module `sse2`, which also holds the f32 actor's product; each the
 //!   portable Rust's integers or bits).
 //!

@@ -166,8 +166,8 @@ fn check_widths(widths: &[u16]) -> Result<(), Error> {
 
 impl<'a> QuantizedWeights<'a> {
     /// Parses and checks a `VEERQACT` file: magic, version, shapes, length, checksum, and that
-    /// every scale is finite and positive, every multiplier in range and every shift in
-    /// −31 ..= 30.
+    /// every weight is in [−127, 127], every scale finite and positive, every multiplier in range
+    /// and every shift in −31 ..= 30.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, Error> {
         let (layers, name) = read_preamble(bytes, &MAGIC, VERSION)?;
         if !(2..=MAX_LAYERS).contains(&layers) {

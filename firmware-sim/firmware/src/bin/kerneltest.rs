@@ -1,15 +1,17 @@
 //! The DSP kernel against the portable kernel and an i64 reference, on the target.
 //!
-//! 400 random shapes (rows 1..=256, columns 1..=128; every fifth case at the extremes: weights
-//! ±127 and inputs ±32767, the largest |Σ wx| the contract allows; every fifth mixing ±32767
-//! into random inputs; every fifth with arbitrary weight bytes, pairs decoding to −128 and 128
-//! included), each through `kernel::dot_rows` (the SMLALD kernel here), `dot_rows` on blocks of
-//! 6 rows, `portable_dot_rows` and an i64 sum from the unpacked weights, with the weights at
-//! offsets 0 (aligned: the SMLALD kernel) and 1, 2 (unaligned: the portable fallback), and the
-//! input at offset 1 code (unaligned: the fallback); plus an odd `out` and a column count that
-//! is not a multiple of 4 (fallbacks).
+//! 400 random shapes (rows 1..=256, columns 1..=128; every fifth case at the extremes, in turn
+//! ±127 against ±32767 at random, all +127 against +32767 (the largest Σ wx and the largest sum
+//! over the offset bytes) and all −127 against +32767; every fifth mixing ±32767 into random
+//! inputs; every fifth with arbitrary weight bytes, pairs with −128 included), each through
+//! `kernel::dot_rows`, `dot_rows` on blocks of 6 rows, `portable_dot_rows` and an i64 sum from
+//! the unpacked weights, with the weights at offsets 0 (aligned: the SMLALD kernel, checked to
+//! have run through `kernel::target_dot_rows`) and 1, 2 (unaligned: the portable fallback), and
+//! the input at offset 1 code (unaligned: the fallback, checked too); plus an odd `out` and a
+//! column count that is not a multiple of 4 (fallbacks).
 //! Then 400 cases of the hidden layers' requantization, `kernel::requantize_hidden_rows` (the
-//! two-row `SMMULR`/`USAT`/`SSAT` loop here) against `requantize_portable_rows` (the Rust loop),
+//! two-row `SMMULR`/`USAT`/`SSAT` loop here, checked through `kernel::target_requantize_rows`
+//! to have done the even part of every aligned case and nothing of the unaligned ones) against `requantize_portable_rows` (the Rust loop),
 //! inside the fast path's domain: every shift 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among
 //! random ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows (odd
 //! counts end in the Rust loop), the words aligned and, in every fourth case, at offset 1
@@ -76,27 +78,30 @@ fn main() -> ! {
     for case in 0..400u32 {
         let rows = 1 + (rng.next() % 256) as usize;
         let cols = 1 + (rng.next() % 128) as usize;
-        let extreme = case % 5 == 0;
+        // Extremes, in turn: ±127 and ±32767 at random; all +127 against +32767 (the largest
+        // Σ wx, and the largest sum over the offset bytes, 128·255·32767); all −127 against
+        // +32767 (the most negative Σ wx).
+        let extreme = (case % 5 == 0).then_some(case / 5 % 3);
         let mixed = case % 5 == 1;
         for v in w[..rows * cols].iter_mut() {
             *v = match (extreme, rng.next() % 2) {
-                (true, 0) => 127,
-                (true, _) => -127,
-                _ => rng.weight(),
+                (Some(0), 0) | (Some(1), _) => 127,
+                (Some(_), _) => -127,
+                (None, _) => rng.weight(),
             };
         }
         let (rp, cp) = padded(rows, cols);
         let mut xs = Codes([0; MAXW + 2]);
         for v in xs.0.iter_mut().take(cols) {
             *v = match (extreme, mixed, rng.next() % 3) {
-                (true, _, 0) => 32767,
-                (true, _, _) => -32767,
-                (false, true, 0) => 32767,
-                (false, true, 1) => -32767,
+                (Some(0), _, 0) | (Some(1 | 2), _, _) => 32767,
+                (Some(_), _, _) => -32767,
+                (None, true, 0) => 32767,
+                (None, true, 1) => -32767,
                 _ => rng.code(),
             };
         }
-        // Every fifth case with arbitrary weight bytes (pairs decoding to −128 or 128 included).
+        // Every fifth case with arbitrary weight bytes (pairs with −128 included).
         let raw = case % 5 == 2;
         // Offsets 0 (the SMLALD kernel), 1, 2 of the weights and 1 of the input (the fallback).
         for (offset, x_offset) in [(0usize, 0usize), (1, 0), (2, 0), (0, 1)] {
@@ -115,7 +120,14 @@ fn main() -> ! {
             let mut dsp = [i32::MIN; MAXW];
             let mut blocks = [i32::MIN; MAXW];
             let mut port = [i32::MIN; MAXW];
-            kernel::dot_rows(p, x, &mut dsp[..rp]);
+            // The SMLALD kernel itself runs exactly when weights and input are aligned.
+            let aligned = offset == 0 && x_offset == 0;
+            if kernel::target_dot_rows(p, x, &mut dsp[..rp]) != aligned {
+                mismatch("SMLALD kernel ran (or not)", case, rows, cols, offset, 0);
+            }
+            if !aligned {
+                kernel::dot_rows(p, x, &mut dsp[..rp]);
+            }
             for (k, out) in blocks[..rp].chunks_mut(6).enumerate() {
                 let start = k * 6 * cp;
                 kernel::dot_rows(&p[start..start + out.len() * cp], x, out);
@@ -211,6 +223,17 @@ fn requantization(rng: &mut Lcg) -> u32 {
         let (mut got, mut want) = ([7i16; N], [7i16; N]);
         let args = (&acc[..n], &bias[..4 * n], &m[..4 * n], &shift[..4 * n]);
         kernel::requantize_hidden_rows(args.0, args.1, args.2, args.3, &mut got[..n]);
+        // The asm loop itself does the even part exactly when the words are aligned.
+        let mut scratch = [0i16; N];
+        let done =
+            kernel::target_requantize_rows(args.0, args.1, args.2, args.3, &mut scratch[..n]);
+        if done != if o == 0 { n / 2 * 2 } else { 0 } || scratch[..done] != got[..done] {
+            println!(
+                "kerneltest: MISMATCH requantization case {}: asm loop did {} of {} rows",
+                case, done, n
+            );
+            out::exit(1);
+        }
         requantize_portable_rows(args.0, args.1, args.2, args.3, &mut want[..n]);
         if let Some(j) = (0..n).find(|&j| got[j] != want[j]) {
             println!(
