@@ -13,9 +13,10 @@
 //!   offset bytes alone): 14 instructions for 16 multiply-adds (18 with the byte tiles of version
 //!   1, which sign-extended every byte). Both sums start at −128·Σᵢxᵢ, so at the end of a row
 //!   pair the 32-bit sum is row 2p itself (A′ − 128·Σᵢxᵢ = A) and row 2p + 1 is bits 8 … 39 of
-//!   the difference of the two sums (`SUBS`, `SBC`, `LSR`, `ORR`). The column loop is unrolled in full (Duff's device: the code jumps into a chain of 32
-//!   eight-column groups, so a row pair runs no loop counter); a column count that is 4 mod 8
-//!   runs one four-column block first. Every product and partial sum is exact (the bounds of
+//!   the difference of the two sums (`SUBS`, `SBC`, `LSR`, `ORR`). The column loop is unrolled
+//!   in full (Duff's device: the code jumps into a chain of 32 eight-column groups, so a row
+//!   pair runs no loop counter); a column count that is 4 mod 8 runs one four-column block
+//!   first. Every product and partial sum is exact (the bounds of
 //!   [`kernel`](super::kernel)'s invariants; S in 64 bits), so the result is the portable
 //!   kernel's bit for bit.
 //!

@@ -37,7 +37,7 @@
 //!
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
-use super::kernel::{self, packed_weight, padded};
+use super::kernel::{self, packed_weight, padded, weight_pairs};
 use super::weights::{checked_body, name_str, read_preamble, u16_at, MAX_LAYERS, NAME_LEN};
 use super::Policy;
 use crate::error::Error;
@@ -545,14 +545,6 @@ impl<'a> QuantizedActor<'a> {
         }
         Ok(())
     }
-}
-
-/// The decoded weights (w_{2p,i}, w_{2p+1,i}) of consecutive weight pairs of a packed layer.
-fn weight_pairs(packed: &[u8]) -> impl Iterator<Item = (i32, i32)> + '_ {
-    packed.chunks_exact(2).map(|h| match h {
-        &[lo, hi] => kernel::split_pair([lo, hi]),
-        _ => (0, 0),
-    })
 }
 
 /// A layer's activation codes, word-aligned: the M4 kernel loads them as (xᵢ, xᵢ₊₁) words with

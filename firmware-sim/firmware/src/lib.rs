@@ -9,8 +9,8 @@ pub mod measure;
 pub mod obs;
 pub mod out;
 
-/// Bytes with 4-byte alignment: the DSP kernel's `LDM` needs aligned weights, and
-/// `include_bytes!` alone gives alignment 1.
+/// A value with 4-byte alignment: the DSP kernels' `LDM`/`LDRD` need aligned weights, inputs
+/// and requantization words, and `include_bytes!` alone gives alignment 1.
 #[repr(C, align(4))]
 pub struct Aligned<T: ?Sized>(pub T);
 

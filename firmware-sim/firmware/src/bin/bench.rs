@@ -12,7 +12,7 @@ use veer_core::policy::kernel::{self, padded};
 use veer_core::policy::quantized::QuantizedActor;
 use veer_firmware::measure::{self, INSTRUCTIONS_PER_TICK};
 use veer_firmware::obs::Observations;
-use veer_firmware::{log, out, ACTOR_F32, ACTOR_Q8};
+use veer_firmware::{log, out, Aligned, ACTOR_F32, ACTOR_Q8};
 
 #[entry]
 fn main() -> ! {
@@ -64,9 +64,7 @@ fn main() -> ! {
     let mut macs = 0u32;
     let mut kernel_total = 0u32;
     // Word-aligned like `QuantizedActor`'s buffers (else the DSP kernel falls back).
-    #[repr(C, align(4))]
-    struct Codes([i16; 256]);
-    let x = Codes([5; 256]);
+    let x = Aligned([5i16; 256]);
     let x = &x.0;
     let mut acc = [0i32; 256];
     for l in 0..q.weights().layers() {

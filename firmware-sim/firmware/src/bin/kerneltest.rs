@@ -11,9 +11,9 @@
 //! column count that is not a multiple of 4 (fallbacks).
 //! Then 400 cases of the hidden layers' requantization, `kernel::requantize_hidden_rows` (the
 //! two-row `SMMULR`/`USAT`/`SSAT` loop here, checked through `kernel::target_requantize_rows`
-//! to have done the even part of every aligned case and nothing of the unaligned ones) against `requantize_portable_rows` (the Rust loop),
-//! inside the fast path's domain: every shift 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among
-//! random ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows (odd
+//! to have done the even part of every aligned case and nothing of the unaligned ones) against
+//! `requantize_portable_rows` (the Rust loop), inside the fast path's domain: every shift
+//! 0 ..= −31, multipliers 0, 2³⁰ and i32::MAX among random ones in [2³⁰, 2³¹), sums up to |acc + b| < 2³⁰ of both signs, 1 ..= 64 rows (odd
 //! counts end in the Rust loop), the words aligned and, in every fourth case, at offset 1
 //! (the Rust loop throughout).
 //! Prints `kerneltest: N passed, 0 failed` and exits 0, or the first mismatch and exits 1.
@@ -26,7 +26,7 @@ use panic_semihosting as _;
 use veer_core::policy::kernel::{
     self, pack, packed_weight, padded, portable_dot_rows, requantize_portable_rows,
 };
-use veer_firmware::{out, println};
+use veer_firmware::{out, println, Aligned};
 
 struct Lcg(u64);
 impl Lcg {
@@ -47,14 +47,8 @@ impl Lcg {
 
 const MAXW: usize = 256;
 static mut W: [i8; MAXW * MAXW] = [0; MAXW * MAXW];
-/// Packed weights, 4 bytes of slack in front for the unaligned cases.
-#[repr(C, align(4))]
-struct Buf([u8; MAXW * MAXW + 4]);
-/// Inputs, word-aligned like `QuantizedActor`'s (the SMLALD kernel loads them with `LDM`), one
-/// spare code for the unaligned case.
-#[repr(C, align(4))]
-struct Codes([i16; MAXW + 2]);
-static mut PACKED: Buf = Buf([0; MAXW * MAXW + 4]);
+/// Packed weights, word-aligned, 4 bytes of slack in front for the unaligned cases.
+static mut PACKED: Aligned<[u8; MAXW * MAXW + 4]> = Aligned([0; MAXW * MAXW + 4]);
 
 fn mismatch(what: &str, case: u32, rows: usize, cols: usize, offset: usize, j: usize) -> ! {
     println!(
@@ -91,7 +85,9 @@ fn main() -> ! {
             };
         }
         let (rp, cp) = padded(rows, cols);
-        let mut xs = Codes([0; MAXW + 2]);
+        // Word-aligned like `QuantizedActor`'s inputs (the SMLALD kernel loads them with `LDM`),
+        // one spare code for the unaligned case.
+        let mut xs = Aligned([0i16; MAXW + 2]);
         for v in xs.0.iter_mut().take(cols) {
             *v = match (extreme, mixed, rng.next() % 3) {
                 (Some(0), _, 0) | (Some(1 | 2), _, _) => 32767,
@@ -181,10 +177,6 @@ fn main() -> ! {
 }
 
 /// The requantization cases (see the module docs); returns how many passed, exits on a mismatch.
-/// Little-endian words, 4-byte aligned (the `LDRD` loop needs it), one word of slack.
-#[repr(C, align(4))]
-struct Words([u8; 4 * 64 + 4]);
-
 fn requantization(rng: &mut Lcg) -> u32 {
     const N: usize = 64;
     let big = (1i32 << 30) - 1;
@@ -193,11 +185,9 @@ fn requantization(rng: &mut Lcg) -> u32 {
         // Every fourth case with the words at offset 1 (unaligned: the Rust loop instead).
         let o = usize::from(case % 4 == 3);
         let mut acc = [0i32; N];
-        let (mut bias_w, mut m_w, mut shift_w) = (
-            Words([0; 4 * N + 4]),
-            Words([0; 4 * N + 4]),
-            Words([0; 4 * N + 4]),
-        );
+        // Little-endian words, word-aligned (the `LDRD` loop needs it), one word of slack.
+        let words = || Aligned([0u8; 4 * N + 4]);
+        let (mut bias_w, mut m_w, mut shift_w) = (words(), words(), words());
         let (bias, m, shift) = (&mut bias_w.0[o..], &mut m_w.0[o..], &mut shift_w.0[o..]);
         for j in 0..n {
             let a = match rng.next() % 4 {
