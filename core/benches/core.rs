@@ -8,11 +8,13 @@ use std::hint::black_box;
 use veer_core::dynamics::{Bicycle, Dynamics, Kvlcc2, PointMass};
 use veer_core::observation::Observation;
 use veer_core::obstacle::Obstacle;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 use veer_core::scenario::Scenario;
 use veer_core::state::{Action, State};
 
-/// A 3-obstacle point-mass scenario of middling risk: 68 of 121 grid actions collide.
+/// A 3-obstacle point-mass scenario of middling risk: 68 of 121 grid actions collide under
+/// `paper-text`.
 fn three_obstacles() -> Scenario {
     Scenario::new(
         State::new(0.0, 0.0, 0.0, 1.5, 0.0, 0.02),
@@ -59,14 +61,8 @@ fn benches(c: &mut Criterion) {
         b.iter(|| Observation::build(pm.preset(), black_box(&agent), black_box(s.obstacles())))
     });
     let grid = Grid::default();
-    println!(
-        "bench scenario: {} of 121 grid actions collide",
-        collision_risk(&pm, &s, &grid).hits
-    );
-    c.bench_function("risk/point-mass-3-obstacles", |b| {
-        b.iter(|| collision_risk(&pm, black_box(&s), &grid))
-    });
-    // Worst case: nothing is ever hit, so no rollout stops early.
+    // Worst case: nothing is ever hit, and every obstacle keeps approaching for the whole 30 s,
+    // so no roll-out stops early under either profile.
     let far = Scenario::new(
         *s.agent(),
         &[
@@ -76,13 +72,29 @@ fn benches(c: &mut Criterion) {
         ],
     )
     .unwrap();
-    assert_eq!(collision_risk(&pm, &far, &grid).hits, 0);
-    c.bench_function("risk/point-mass-3-obstacles-cr0", |b| {
-        b.iter(|| collision_risk(&pm, black_box(&far), &grid))
-    });
-    c.bench_function("risk/robot-3-obstacles", |b| {
-        b.iter(|| collision_risk(&Bicycle::default(), black_box(&s), &grid))
-    });
+    // Both profiles side by side: `authors` (R_coll, up to 300 steps with early stops) and
+    // `paper-text` (2·R_coll, 100 steps).
+    for profile in RiskProfile::ALL {
+        let mut pm = PointMass::default();
+        pm.preset.profile = profile;
+        let name = profile.name();
+        println!(
+            "bench scenario ({name}): {} of 121 grid actions collide",
+            collision_risk(&pm, &s, &grid).hits
+        );
+        c.bench_function(&format!("risk/{name}/point-mass-3-obstacles"), |b| {
+            b.iter(|| collision_risk(&pm, black_box(&s), &grid))
+        });
+        assert_eq!(collision_risk(&pm, &far, &grid).hits, 0);
+        c.bench_function(&format!("risk/{name}/point-mass-3-obstacles-cr0"), |b| {
+            b.iter(|| collision_risk(&pm, black_box(&far), &grid))
+        });
+        let mut robot = Bicycle::default();
+        robot.preset.profile = profile;
+        c.bench_function(&format!("risk/{name}/robot-3-obstacles"), |b| {
+            b.iter(|| collision_risk(&robot, black_box(&s), &grid))
+        });
+    }
 }
 
 criterion_group!(core_benches, benches);

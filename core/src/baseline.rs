@@ -4,13 +4,14 @@
 //! an obstacle that leaves the box re-enters at the opposite side (wrap-around of its position
 //! relative to the agent, per axis, into [−edge/2, edge/2)). An episode lasts 500 control steps;
 //! the reward of a control step is −1 if the agent overlaps an obstacle (centre distance below
-//! 2·R_coll) after any of its simulation steps, else 0.01; an overlap does not end the episode.
+//! the profile's collision distance, `Preset::collides`) after any of its simulation steps, else
+//! 0.01; an overlap does not end the episode.
 //! The agent observes the same 3-slot state as in the scenario episodes (the 3 obstacles of lowest
 //! TCPA), so only the training environment differs. Random placement lives in veer-train.
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
-use crate::math::hypot;
+use crate::preset::Preset;
 use crate::observation::Observation;
 use crate::obstacle::Obstacle;
 use crate::state::{Action, State};
@@ -59,9 +60,10 @@ impl BoxRules {
         }
     }
 
-    /// Whether `o` overlaps an agent at (x, y) for collision radius `r_coll`.
-    pub fn overlaps(o: &Obstacle, x: f32, y: f32, r_coll: f32) -> bool {
-        hypot(o.x - x, o.y - y) < 2.0 * r_coll
+    /// Whether `o` overlaps an agent at (x, y): the episode's collision test
+    /// ([`Preset::collides`]) under `preset`'s profile.
+    pub fn overlaps(o: &Obstacle, x: f32, y: f32, preset: &Preset) -> bool {
+        preset.collides(o.x - x, o.y - y)
     }
 }
 
@@ -150,7 +152,7 @@ impl<D: Dynamics> BoxEpisode<D> {
             let (x, y) = (self.agent.pose.x, self.agent.pose.y);
             for o in self.obstacles.iter_mut() {
                 *o = self.rules.wrap(&o.advanced(p.dt), x, y);
-                overlapped |= BoxRules::overlaps(o, x, y, p.r_coll);
+                overlapped |= BoxRules::overlaps(o, x, y, &p);
             }
         }
         self.control_steps += 1;

@@ -3,7 +3,9 @@
 //! An [`Episode`] steps the plant with an action held for the control period
 //! ([`Preset::control_steps`](crate::preset::Preset) simulation steps). After every simulation
 //! step the rules run in this order:
-//! 1. collision: any centre distance below 2·R_coll → reward −1, [`Outcome::Collision`];
+//! 1. collision: any obstacle within the profile's collision distance
+//!    ([`Preset::collides`](crate::preset::Preset::collides), the rule CR uses) → reward −1,
+//!    [`Outcome::Collision`];
 //! 2. passed: every obstacle's distance grew during the step → reward +1, [`Outcome::Passed`];
 //! 3. time cap: 4·t_lim reached → reward 0, [`Outcome::TimeCap`] (a truncation: a success, and
 //!    not a terminal state for bootstrapping).
@@ -24,7 +26,7 @@ use heapless::Vec;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Outcome {
-    /// The agent came within 2·R_coll of an obstacle.
+    /// The agent came within the collision distance of an obstacle.
     Collision,
     /// Every obstacle's distance grew: the encounter is over.
     Passed,
@@ -146,7 +148,6 @@ impl<D: Dynamics> Episode<D> {
         }
         let p = *self.model.preset();
         let input = self.model.input(action);
-        let limit = 2.0 * p.r_coll;
         let mut reward = 0.0;
         for _ in 0..p.control_steps.max(1) {
             self.agent = self.model.step(&self.agent, &input);
@@ -161,8 +162,9 @@ impl<D: Dynamics> Episode<D> {
             let mut all_grew = true;
             for (o, last) in self.start.iter().zip(self.distances.iter_mut()) {
                 let o = o.advanced(t);
-                let d = hypot(o.x - x, o.y - y);
-                collided |= d < limit;
+                let (dx, dy) = (o.x - x, o.y - y);
+                let d = hypot(dx, dy);
+                collided |= p.collides(dx, dy);
                 all_grew &= d > *last;
                 *last = d;
                 self.min_distance = self.min_distance.min(d);

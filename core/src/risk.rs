@@ -1,13 +1,17 @@
 //! The collision-risk metric (paper section CR metric, SPEC §4; after Huang et al. 2020).
 //!
 //! CR = (1 / N_u N_r) · #{(a_u, a_r) on the grid : holding that action from the initial state, the
-//! agent comes within 2·R_coll of any obstacle within t_lim}.
+//! agent comes within the collision distance of any obstacle}.
 //!
 //! The grid is N_u × N_r actions equally spaced in [−1, 1] (11 × 11 by default; a 1-point axis
-//! holds only a = 0). Each action is rolled out with the agent's own dynamics and step Δt for
-//! round(t_lim/Δt) steps; the distance test runs after every step, exactly like the episode's
-//! collision rule, against the obstacles' exact linear positions at that time. CR therefore takes
-//! the values k / (N_u N_r).
+//! holds only a = 0). Each action is rolled out with the agent's own dynamics and step Δt; the
+//! collision test ([`Preset::collides`](crate::preset::Preset::collides), the episode's own) runs
+//! after every step against the obstacles' exact linear positions at that time. CR therefore
+//! takes the values k / (N_u N_r). The model preset's [`RiskProfile`](crate::preset::RiskProfile) sets the rest (SPEC §4):
+//! - `authors` (default): collision distance R_coll; a roll-out ends once every obstacle's
+//!   distance grew during a step (all receding: the episode's "passed" rule), once
+//!   |ψ − ψ₀| > π, or after round(3·t_lim/Δt) steps; a hit in the step that ends it counts.
+//! - `paper-text`: collision distance 2·R_coll, round(t_lim/Δt) steps, no early end but a hit.
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
@@ -156,7 +160,7 @@ impl Encounter {
 /// or a mask of which obstacles it met. The flag is faster (about 33 µs against 43 µs
 /// for the 3-obstacle point-mass bench), so the CR path keeps it.
 trait Hits: Copy + Default {
-    /// Notes whether obstacle `bit` is within 2·R_coll now.
+    /// Notes whether obstacle `bit` is within the collision distance now.
     fn record(&mut self, bit: usize, hit: bool);
     /// Whether this lane needs no more steps, given the mask of all obstacles.
     fn done(&self, all: u16) -> bool;
@@ -193,7 +197,9 @@ impl Hits for u16 {
 }
 
 /// Rolls out up to `L` actions together and returns what each lane met; a lane is finished when
-/// [`Hits::done`], and all stop when every lane is.
+/// [`Hits::done`] or, under a profile that [`stops_when_clear`](crate::preset::RiskProfile::stops_when_clear),
+/// once every obstacle recedes or its heading has turned by more than π; all stop when every lane
+/// is finished or at [`Preset::risk_steps`](crate::preset::Preset::risk_steps).
 fn roll<D: Dynamics, const L: usize, H: Hits>(
     model: &D,
     enc: &Encounter,
@@ -201,26 +207,50 @@ fn roll<D: Dynamics, const L: usize, H: Hits>(
 ) -> [H; L] {
     let p = model.preset();
     let dt = p.dt;
-    let limit2 = (2.0 * p.r_coll) * (2.0 * p.r_coll);
+    let stops_when_clear = p.profile.stops_when_clear();
     // n ≤ 16 obstacles: the shift stays inside u32.
     let all = ((1u32 << enc.tracks.len().min(16)) - 1) as u16;
     let inputs = actions.map(|a| model.input(a));
+    let start = enc.agent.pose;
+    // Squared distance of every obstacle from every lane at the previous step (t = 0 first).
+    let mut last = [[0.0f32; L]; MAX_RISK_OBSTACLES];
+    for (l, &(x, y, _, _)) in last.iter_mut().zip(&enc.tracks) {
+        let (dx, dy) = (x - start.x, y - start.y);
+        *l = [dx * dx + dy * dy; L];
+    }
+    let mut over = [false; L];
     let mut lanes = [H::default(); L];
-    model.rollout_lanes(&enc.agent, &inputs, p.risk_steps(), |k, xs, ys| {
+    model.rollout_lanes(&enc.agent, &inputs, p.risk_steps(), |k, xs, ys, psis| {
         let t = k as f32 * dt;
-        for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
+        let mut receding = [true; L];
+        for ((bit, &(x, y, vx, vy)), last) in enc.tracks.iter().enumerate().zip(&mut last) {
             let (ox, oy) = (x + vx * t, y + vy * t);
-            for ((h, px), py) in lanes.iter_mut().zip(xs).zip(ys) {
+            for (((((h, px), py), d2_last), rec), o) in lanes
+                .iter_mut()
+                .zip(xs)
+                .zip(ys)
+                .zip(last.iter_mut())
+                .zip(&mut receding)
+                .zip(&over)
+            {
                 let (dx, dy) = (ox - px, oy - py);
-                h.record(bit, dx * dx + dy * dy < limit2);
+                h.record(bit, p.collides(dx, dy) & !o);
+                let d2 = dx * dx + dy * dy;
+                *rec &= d2 > *d2_last;
+                *d2_last = d2;
             }
         }
-        lanes.iter().all(|h| h.done(all))
+        if stops_when_clear {
+            for ((o, rec), psi) in over.iter_mut().zip(&receding).zip(psis) {
+                *o |= *rec || libm::fabsf(psi - start.psi) > core::f32::consts::PI;
+            }
+        }
+        lanes.iter().zip(&over).all(|(h, &o)| o || h.done(all))
     });
     lanes
 }
 
-/// Whether holding `action` from the scenario's start collides within t_lim.
+/// Whether holding `action` from the scenario's start collides (the CR rule for one action).
 pub fn collides<D: Dynamics>(model: &D, scenario: &Scenario, action: Action) -> bool {
     roll::<D, 1, bool>(model, &Encounter::of(scenario), &[action]) == [true]
 }

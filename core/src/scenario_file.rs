@@ -9,14 +9,16 @@
 //! kind, model name, record size, grid) is returned raw for the caller to judge.
 
 use crate::obstacle::Obstacle;
+use crate::preset::RiskProfile;
 use crate::scenario::{Scenario, MAX_OBSTACLES};
 use crate::state::State;
 use core::fmt;
 
 /// The first 8 bytes of every veer scenario file.
 pub const MAGIC: [u8; 8] = *b"VEERSCEN";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
+/// The format version this build writes; it also reads version 1, whose files all predate risk
+/// profiles and were made under `paper-text` (byte 11 was reserved, 0 = `paper-text`).
+pub const FORMAT_VERSION: u16 = 2;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 96;
 /// Record length, bytes.
@@ -29,6 +31,8 @@ pub const MODEL_NAME_LEN: usize = 16;
 pub struct RawHeader {
     /// File-kind byte: 1 pool, 2 validation set.
     pub kind: u8,
+    /// The risk profile the records were made under ([`RiskProfile::code`]).
+    pub profile: u8,
     /// The model name, NUL-padded.
     pub model: [u8; MODEL_NAME_LEN],
     /// Simulation step Δt, s.
@@ -66,7 +70,7 @@ pub enum FileError {
         /// The first bytes.
         found: [u8; 8],
     },
-    /// A format version other than [`FORMAT_VERSION`].
+    /// A format version other than 1 or [`FORMAT_VERSION`].
     UnsupportedVersion {
         /// The version in the file.
         found: u16,
@@ -129,7 +133,7 @@ impl fmt::Display for FileError {
             ),
             FileError::UnsupportedVersion { found } => write!(
                 f,
-                "scenario file format version {found} is not supported (this build reads {FORMAT_VERSION})"
+                "scenario file format version {found} is not supported (this build reads 1 and {FORMAT_VERSION})"
             ),
             FileError::HeaderChecksum { stored, computed } => write!(
                 f,
@@ -201,6 +205,11 @@ impl RawHeader {
         m
     }
 
+    /// The risk profile, if the byte names one.
+    pub fn risk_profile(&self) -> Option<RiskProfile> {
+        RiskProfile::from_code(self.profile)
+    }
+
     /// Grid cells N_u · N_r.
     pub fn cells(&self) -> u32 {
         u32::from(self.grid_u) * u32::from(self.grid_r)
@@ -211,7 +220,7 @@ impl RawHeader {
         let mut b = [0u8; HEADER_LEN];
         put(&mut b, 0, &MAGIC);
         put(&mut b, 8, &FORMAT_VERSION.to_le_bytes());
-        put(&mut b, 10, &[self.kind]);
+        put(&mut b, 10, &[self.kind, self.profile]);
         put(&mut b, 12, &self.model);
         for (i, v) in [self.dt, self.t_lim, self.r_coll].iter().enumerate() {
             put(&mut b, 28 + 4 * i, &v.to_le_bytes());
@@ -248,7 +257,7 @@ impl RawHeader {
             return Err(FileError::BadMagic { found });
         }
         let version = u16_at(b, 8);
-        if version != FORMAT_VERSION {
+        if version != 1 && version != FORMAT_VERSION {
             return Err(FileError::UnsupportedVersion { found: version });
         }
         let stored = u32::from_le_bytes(bytes(b, 92));
@@ -258,6 +267,7 @@ impl RawHeader {
         }
         Ok(RawHeader {
             kind: bytes::<1>(b, 10)[0],
+            profile: bytes::<1>(b, 11)[0],
             model: bytes(b, 12),
             dt: f32_at(b, 28),
             t_lim: f32_at(b, 32),
@@ -381,6 +391,7 @@ mod tests {
     fn header_and_record_round_trip() {
         let h = RawHeader {
             kind: 2,
+            profile: RiskProfile::Authors.code(),
             model: RawHeader::model_field("point-mass"),
             dt: 0.1,
             t_lim: 10.0,

@@ -76,16 +76,18 @@ fn point_mass_matches_the_paper_integrals_with_second_order_convergence() {
     }
 }
 
-/// Largest position gap between `rollout_lanes` and repeated `step` over 100 steps.
+/// Largest gap between `rollout_lanes` and repeated `step` over 100 steps (position, m, and
+/// heading, rad, in one figure: both stay well under 1e-3 here).
 fn rollout_vs_step<D: Dynamics, const L: usize>(m: &D, s0: State, inputs: &[D::Input; L]) -> f32 {
     let mut reference = [s0; L];
     let mut worst = 0.0f32;
-    m.rollout_lanes(&s0, inputs, 100, |_, xs, ys| {
+    m.rollout_lanes(&s0, inputs, 100, |_, xs, ys, psis| {
         for (l, r) in reference.iter_mut().enumerate() {
             *r = m.step(r, &inputs[l]);
             worst = worst
                 .max((xs[l] - r.pose.x).abs())
-                .max((ys[l] - r.pose.y).abs());
+                .max((ys[l] - r.pose.y).abs())
+                .max((psis[l] - r.pose.psi).abs());
         }
         false
     });

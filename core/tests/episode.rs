@@ -5,6 +5,7 @@ use veer_core::baseline::{BoxEpisode, BoxRules};
 use veer_core::dynamics::{Dynamics, PointMass};
 use veer_core::episode::{Episode, Outcome};
 use veer_core::obstacle::Obstacle;
+use veer_core::preset::RiskProfile;
 use veer_core::scenario::Scenario;
 use veer_core::state::{Action, State};
 use veer_core::Error;
@@ -13,21 +14,33 @@ fn agent() -> State {
     State::new(0.0, 0.0, 0.0, 1.5, 0.0, 0.0)
 }
 
+fn point_mass(profile: RiskProfile) -> PointMass {
+    let mut m = PointMass::default();
+    m.preset.profile = profile;
+    m
+}
+
 #[test]
 fn head_on_collision_ends_with_minus_one() {
-    // Closing at 3 m/s from 30 m, collision below 6 m: after (30 − 6)/3 = 8 s.
-    let s = Scenario::new(agent(), &[Obstacle::new(30.0, 0.0, PI, 1.5).unwrap()]).unwrap();
-    let mut e = Episode::new(PointMass::default(), &s);
-    let mut last = None;
-    while e.outcome().is_none() {
-        last = Some(e.step(Action::ZERO).unwrap());
+    // Closing at 3 m/s from 30.15 m: distance 30.15 − 3t, below R_coll = 3 m (authors) first at
+    // 9.1 s (2.85 m), below 2·R_coll = 6 m (paper-text) first at 8.1 s (5.85 m).
+    for (profile, limit, when) in [
+        (RiskProfile::Authors, 3.0, 9.1),
+        (RiskProfile::PaperText, 6.0, 8.1),
+    ] {
+        let s = Scenario::new(agent(), &[Obstacle::new(30.15, 0.0, PI, 1.5).unwrap()]).unwrap();
+        let mut e = Episode::new(point_mass(profile), &s);
+        let mut last = None;
+        while e.outcome().is_none() {
+            last = Some(e.step(Action::ZERO).unwrap());
+        }
+        let t = last.unwrap();
+        assert_eq!(t.outcome, Some(Outcome::Collision));
+        assert_eq!(t.reward, -1.0);
+        assert!((t.time - when).abs() < 1e-3, "{profile:?}: {}", t.time);
+        assert!(t.min_distance < limit && t.min_distance > limit - 0.3);
+        assert_eq!(e.step(Action::ZERO), Err(Error::EpisodeOver));
     }
-    let t = last.unwrap();
-    assert_eq!(t.outcome, Some(Outcome::Collision));
-    assert_eq!(t.reward, -1.0);
-    assert!((t.time - 8.1).abs() < 1e-3, "{}", t.time); // first step with d < 6 (d = 5.7 at 8.1 s)
-    assert!(t.min_distance < 6.0 && t.min_distance > 5.0);
-    assert_eq!(e.step(Action::ZERO), Err(Error::EpisodeOver));
 }
 
 #[test]
@@ -81,13 +94,14 @@ fn time_cap_truncates_at_four_t_lim() {
 
 #[test]
 fn collision_inside_a_control_period_stops_at_that_step() {
-    let m = PointMass::default();
-    let s = Scenario::new(agent(), &[Obstacle::new(6.1, 0.0, PI, 0.0).unwrap()]).unwrap();
-    let mut e = Episode::new(m, &s);
-    let t = e.step(Action::ZERO).unwrap();
-    // After 0.1 s the agent is at 0.15 m: distance 5.95 < 6.
-    assert_eq!(t.outcome, Some(Outcome::Collision));
-    assert_eq!(e.steps(), 1);
+    // After 0.1 s the agent is at 0.15 m: distance 0.05 m inside the collision distance.
+    for (profile, at) in [(RiskProfile::Authors, 3.1), (RiskProfile::PaperText, 6.1)] {
+        let s = Scenario::new(agent(), &[Obstacle::new(at, 0.0, PI, 0.0).unwrap()]).unwrap();
+        let mut e = Episode::new(point_mass(profile), &s);
+        let t = e.step(Action::ZERO).unwrap();
+        assert_eq!(t.outcome, Some(Outcome::Collision), "{profile:?}");
+        assert_eq!(e.steps(), 1);
+    }
 }
 
 #[test]

@@ -17,7 +17,7 @@ use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::Outcome;
 use veer_core::policy::Policy;
-use veer_core::preset::Preset;
+use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::Grid;
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_train::model::ModelKind;
@@ -181,6 +181,8 @@ pub struct ScenarioSet {
     pub source: Source,
     /// The dynamics model.
     pub model: ModelKind,
+    /// The risk profile the scenarios were made under (and are run under: collision distance).
+    pub profile: RiskProfile,
     /// CR grid cells.
     pub cells: u32,
     /// The records.
@@ -192,48 +194,59 @@ pub struct ScenarioSet {
 }
 
 impl ScenarioSet {
-    /// Reads a VEERSCEN file (pool or validation set) or a JSON Lines file, told apart by the
-    /// first bytes.
-    pub fn read(path: &Path) -> Result<Self, SimError> {
+    /// Reads a VEERSCEN file (pool or validation set) made under `profile`, or a JSON Lines
+    /// file (CR recomputed under `profile`), told apart by the first bytes.
+    pub fn read(path: &Path, profile: RiskProfile) -> Result<Self, SimError> {
         let bytes = std::fs::read(path).map_err(io_error(path))?;
         let source = Source::File(path.to_path_buf());
         if bytes.starts_with(&SCENARIO_MAGIC) {
-            return Self::from_veerscen(source, &bytes);
+            return Self::from_veerscen(source, &bytes, profile);
         }
         let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
         if first != Some(&b'{') {
             return Err(SimError::UnknownScenarioFormat(path.to_path_buf()));
         }
-        let imported = jsonl::import(path, Grid::default(), None)?;
+        let imported = jsonl::import(path, Grid::default(), None, profile)?;
         Self::from_records(
             source,
             imported.model,
+            profile,
             Grid::default().cells(),
             imported.records,
             imported.warnings,
         )
     }
 
-    /// The embedded point-mass validation set.
+    /// The embedded point-mass validation set (made under `authors`, the default profile).
     pub fn embedded() -> Result<Self, SimError> {
         Self::from_veerscen(
             Source::Embedded("data/point-mass.val"),
             embedded::VALIDATION,
+            RiskProfile::default(),
         )
     }
 
-    fn from_veerscen(source: Source, bytes: &[u8]) -> Result<Self, SimError> {
+    fn from_veerscen(source: Source, bytes: &[u8], profile: RiskProfile) -> Result<Self, SimError> {
         let bad = |error| SimError::Scenarios {
             path: source.path(),
             error,
         };
         let (header, records) = pool::read_bytes(bytes).map_err(bad)?;
-        Self::from_records(source, header.model, header.cells(), records, vec![])
+        header.expect_profile(profile).map_err(bad)?;
+        Self::from_records(
+            source,
+            header.model,
+            profile,
+            header.cells(),
+            records,
+            vec![],
+        )
     }
 
     fn from_records(
         source: Source,
         model: ModelKind,
+        profile: RiskProfile,
         cells: u32,
         records: Vec<Record>,
         warnings: Vec<String>,
@@ -257,6 +270,7 @@ impl ScenarioSet {
         Ok(ScenarioSet {
             source,
             model,
+            profile,
             cells,
             records,
             scenarios,
@@ -270,9 +284,9 @@ impl ScenarioSet {
         self.scenarios.truncate(n);
     }
 
-    /// The model's preset.
+    /// The model's preset under the set's profile.
     pub fn preset(&self) -> Preset {
-        self.model.preset()
+        self.model.preset().with_profile(self.profile)
     }
 }
 
@@ -349,7 +363,7 @@ pub fn run_set(
 ) -> Result<(Vec<RunResult>, Vec<String>), SimError> {
     check_pair(actor, set)?;
     let policy = actor.actor();
-    with_model!(set.model, |m| run_model(
+    with_model!(set.model, set.profile, |m| run_model(
         policy,
         m,
         &set.scenarios,
@@ -401,7 +415,7 @@ pub fn trajectory(
         .get(index)
         .ok_or_else(|| SimError::Usage(format!("no scenario {index}")))?;
     let mut rows = Vec::new();
-    let r = with_model!(set.model, |m| {
+    let r = with_model!(set.model, set.profile, |m| {
         let c = Controller::new(policy, m).map_err(|error| SimError::Episode { index, error })?;
         closed_loop::run(&c, scenario, noise, seed, index as u64, |s| {
             rows.push(veer_train::eval::TraceRow {

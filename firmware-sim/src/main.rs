@@ -9,6 +9,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
 use veer_sim::maneuver::{self, Inputs, Mode, ModelKind, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
+use veer_core::preset::RiskProfile;
 
 /// veer's simulator: the closed loop of a trained actor with sensor noise, noise sweeps, and
 /// open-loop maneuvers. Without a subcommand: the shipped point-mass actor on the shipped
@@ -57,6 +58,10 @@ struct Files {
     /// Only the first N scenarios.
     #[arg(long, value_name = "N")]
     limit: Option<usize>,
+    /// Risk profile of the scenario file (collision distance of the episodes): authors (default)
+    /// or paper-text; a file made under another profile is refused.
+    #[arg(long, default_value = "authors", value_parser = veer_train::model::parse_profile)]
+    profile: RiskProfile,
     /// Seed of the sensor noise (scenario i draws from ChaCha8 stream (seed, i)).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -376,8 +381,15 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
         None => ActorFile::embedded()?,
     };
     let mut set = match &i.scenarios {
-        Some(p) => ScenarioSet::read(p)?,
-        None => ScenarioSet::embedded()?,
+        Some(p) => ScenarioSet::read(p, i.profile)?,
+        None if i.profile == RiskProfile::default() => ScenarioSet::embedded()?,
+        None => {
+            return Err(SimError::Usage(format!(
+                "the embedded validation set is made under `{}`: --profile {} needs --scenarios",
+                RiskProfile::default().name(),
+                i.profile.name()
+            )))
+        }
     };
     if let Some(n) = i.limit {
         if n == 0 {

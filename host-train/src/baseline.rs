@@ -5,8 +5,8 @@
 //! Situation i is a pure function of (seed, i), drawn from ChaCha8 stream i in this order:
 //! u₀ ~ U[preset.u0], r₀ ~ U[preset.r0] (agent at the origin, heading 0, v = 0); then for each of
 //! the `rules.obstacles` obstacles: a position uniform in the box [−edge/2, edge/2)² centred on
-//! the agent, redrawn until it overlaps nothing placed so far (centre distance ≥ 2·R_coll to the
-//! agent and to every earlier obstacle: no disks overlap at the start), then heading
+//! the agent, redrawn until it overlaps nothing placed so far (no collision by the profile's
+//! `Preset::collides` with the agent nor with any earlier obstacle), then heading
 //! U[0, 2π) and speed U[preset.obstacle_speed].
 
 use crate::model::ModelKind;
@@ -17,7 +17,7 @@ use std::fmt::Write as _;
 use veer_core::baseline::{BoxEpisode, BoxRules};
 use veer_core::dynamics::Dynamics;
 use veer_core::obstacle::Obstacle;
-use veer_core::preset::Preset;
+use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::{assess, Encounter, Grid};
 use veer_core::state::State;
 
@@ -82,12 +82,10 @@ impl BoxSampler {
         let r0 = uniform(&mut rng, p.r0.lo, p.r0.hi);
         let agent = State::new(0.0, 0.0, 0.0, u0, 0.0, r0);
         let half = 0.5 * f64::from(self.rules.edge);
-        let min2 = (2.0 * p.r_coll) * (2.0 * p.r_coll);
+        // No initial overlap: by the episode's own collision test, with the agent and between
+        // obstacles.
         let clear = |x: f32, y: f32, placed: &[Obstacle]| {
-            x * x + y * y >= min2
-                && placed
-                    .iter()
-                    .all(|o| (o.x - x).powi(2) + (o.y - y).powi(2) >= min2)
+            !p.collides(x, y) && placed.iter().all(|o| !p.collides(o.x - x, o.y - y))
         };
         let mut obstacles: Vec<Obstacle> = Vec::with_capacity(self.rules.obstacles);
         for _ in 0..self.rules.obstacles {
@@ -270,12 +268,13 @@ impl BoxStats {
 /// 0..samples, in parallel on the current rayon pool.
 pub fn box_stats(
     model: ModelKind,
+    profile: RiskProfile,
     rules: BoxRules,
     grid: Grid,
     samples: u64,
     seed: u64,
 ) -> Result<BoxStats, BoxError> {
-    with_model!(model, |m| stats_with(m, rules, grid, samples, seed))
+    with_model!(model, profile, |m| stats_with(m, rules, grid, samples, seed))
 }
 
 fn stats_with<D: Dynamics + Sync>(
@@ -343,14 +342,14 @@ mod tests {
     #[test]
     fn stats_count_every_situation_independently_of_threads() {
         let rules = BoxRules::default();
-        let a = box_stats(ModelKind::PointMass, rules, Grid::default(), 300, 1).unwrap();
+        let a = box_stats(ModelKind::PointMass, RiskProfile::Authors, rules, Grid::default(), 300, 1).unwrap();
         assert_eq!(a.total(), 300);
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
         let b = one
-            .install(|| box_stats(ModelKind::PointMass, rules, Grid::default(), 300, 1))
+            .install(|| box_stats(ModelKind::PointMass, RiskProfile::Authors, rules, Grid::default(), 300, 1))
             .unwrap();
         assert_eq!(a, b);
         // CR = 0 has no threatening obstacle; CR > 0 has at least one.

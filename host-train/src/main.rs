@@ -6,10 +6,11 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use veer_core::baseline::BoxRules;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_train::baseline::box_stats;
 use veer_train::export::{onnx, ActorParams};
-use veer_train::model::ModelKind;
+use veer_train::model::{parse_profile, ModelKind};
 use veer_train::scenario::format::{FileKind, Header};
 use veer_train::scenario::gof::chi_square;
 use veer_train::scenario::jsonl::{self, JsonScenario};
@@ -60,6 +61,16 @@ enum Command {
     Curves(CurvesArgs),
 }
 
+/// `--profile`, flattened into every command that builds or reads scenarios.
+#[derive(Args, Debug, Clone, Copy)]
+struct ProfileArg {
+    /// Risk profile (SPEC §4–6): collision distance, CR roll-outs and obstacle placement.
+    /// `authors` reproduces the authors' published scenario files; `paper-text` reads the paper
+    /// literally (2·R_coll, fixed t_lim). A file made under another profile is refused.
+    #[arg(long, default_value = "authors", value_parser = parse_profile)]
+    profile: RiskProfile,
+}
+
 #[derive(Args, Debug)]
 struct CurvesArgs {
     /// Run directories (each with metrics.csv); LABEL=DIR names a curve.
@@ -78,6 +89,9 @@ struct TrainArgs {
     /// Dynamics model.
     #[arg(long, value_enum)]
     model: Option<ModelKind>,
+    /// Risk profile of the episodes, pool and validation set: authors (default) or paper-text.
+    #[arg(long, value_parser = parse_profile)]
+    profile: Option<RiskProfile>,
     /// Training environment: CR scenarios (the paper's method) or the random baseline box.
     #[arg(long, value_enum)]
     env: Option<EnvKind>,
@@ -122,6 +136,8 @@ struct TrainArgs {
 
 #[derive(Args, Debug)]
 struct EvalArgs {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// The actor: a veer weights file (.veer) or an ONNX model (.onnx).
     actor: PathBuf,
     /// Scenario file (validation set or pool) to evaluate on.
@@ -152,6 +168,8 @@ struct ConvertArgs {
 
 #[derive(Args, Debug)]
 struct QuantizeArgs {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// The f32 actor (.veer or .onnx).
     actor: PathBuf,
     /// Scenario file (e.g. the model's validation set) whose episodes, driven by the f32 actor,
@@ -184,6 +202,8 @@ enum ValidationCmd {
 
 #[derive(Args, Debug)]
 struct ValidationBuild {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// Dynamics model (must match the pool's).
     #[arg(long, value_enum)]
     model: ModelKind,
@@ -218,7 +238,9 @@ struct ValidationBuild {
 enum ScenariosCmd {
     /// Write every scenario of a pool or validation file as JSON Lines.
     Export(Export),
-    /// Read JSON Lines, validate with veer-core, recompute the CR, write a scenario file.
+    /// Read JSON Lines, or a directory in the authors' plain-text layout (U0, R0, OBST_X0,
+    /// OBST_Y0, OBST_VX0, OBST_VY0, CR), validate with veer-core, recompute the CR under the
+    /// profile, write a scenario file.
     Import(Import),
     /// Draw scenarios from a pool by CR distribution and obstacle ratio; report the fit.
     Sample(Sample),
@@ -226,6 +248,8 @@ enum ScenariosCmd {
 
 #[derive(Args, Debug)]
 struct Export {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// A pool or validation file.
     file: PathBuf,
     /// Output JSONL file.
@@ -243,12 +267,15 @@ enum KindArg {
 
 #[derive(Args, Debug)]
 struct Import {
-    /// Input JSONL file.
+    #[command(flatten)]
+    profile: ProfileArg,
+    /// Input JSONL file, or a directory in the authors' layout (then --model is required).
     file: PathBuf,
     /// Output scenario file.
     #[arg(long)]
     out: PathBuf,
-    /// Require this model on every line (default: the first line's).
+    /// Require this model on every line (default: the first line's); the model of an
+    /// authors-layout directory.
     #[arg(long, value_enum)]
     model: Option<ModelKind>,
     /// CR action grid N_U x N_R used to recompute the CR.
@@ -261,6 +288,8 @@ struct Import {
 
 #[derive(Args, Debug)]
 struct Sample {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// Pool file to draw from.
     #[arg(long)]
     pool: PathBuf,
@@ -287,6 +316,8 @@ struct Sample {
 
 #[derive(Args, Debug)]
 struct BaselineStats {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// Dynamics model.
     #[arg(long, value_enum, default_value = "point-mass")]
     model: ModelKind,
@@ -343,6 +374,8 @@ fn parse_grid(s: &str) -> Result<Grid, String> {
 
 #[derive(Args, Debug)]
 struct PoolBuild {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// Dynamics model.
     #[arg(long, value_enum)]
     model: ModelKind,
@@ -368,6 +401,8 @@ struct PoolBuild {
 
 #[derive(Args, Debug)]
 struct PoolStats {
+    #[command(flatten)]
+    profile: ProfileArg,
     /// A pool or validation file.
     file: PathBuf,
     /// Also write a PNG histogram (stacked by N_obst) here.
@@ -422,7 +457,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
     set_threads(a.threads)?;
     let (records, grid) = match &a.pool {
         Some(path) => {
-            let pool = ScenarioFile::open_expecting(path, None, Some(a.model))
+            let pool = ScenarioFile::open_expecting(path, None, Some(a.model), a.profile.profile)
                 .with_context(|| format!("reading pool {}", path.display()))?;
             let grid = pool.header().grid();
             (validation::from_pool(&pool, a.size, a.seed)?, grid)
@@ -430,6 +465,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
         None => {
             let (records, candidates) = validation::generated_counted(
                 a.model,
+                a.profile.profile,
                 a.grid,
                 a.size,
                 a.seed,
@@ -440,7 +476,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
             (records, a.grid)
         }
     };
-    validation::write(&a.out, a.model, grid, a.seed, &records)?;
+    validation::write(&a.out, a.model, a.profile.profile, grid, a.seed, &records)?;
     let mut hist = CrHistogram::new(grid.cells());
     for r in &records {
         hist.add(r.n_obst, r.hits);
@@ -466,15 +502,35 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
     Ok(())
 }
 
+/// Opens a scenario file of any kind and model made under `profile`.
+fn open_scenarios(path: &std::path::Path, profile: ProfileArg) -> Result<ScenarioFile> {
+    ScenarioFile::open_expecting(path, None, None, profile.profile)
+        .with_context(|| format!("reading {}", path.display()))
+}
+
 fn export(a: Export) -> Result<()> {
-    let f = ScenarioFile::open(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
+    let f = open_scenarios(&a.file, a.profile)?;
     let n = jsonl::export(&f, &a.out)?;
     eprintln!("{}: {n} scenarios", a.out.display());
     Ok(())
 }
 
 fn import(a: Import) -> Result<()> {
-    let imp = jsonl::import(&a.file, a.grid, a.model)?;
+    let profile = a.profile.profile;
+    let imp = if a.file.is_dir() {
+        let model = a
+            .model
+            .context("an authors-layout directory needs --model (its files name none)")?;
+        let imp = veer_train::scenario::authors::import(&a.file, model, a.grid, profile)?;
+        println!("{} (profile {})", imp.agreement.summary(), profile.name());
+        jsonl::Imported {
+            model,
+            records: imp.records,
+            warnings: Vec::new(),
+        }
+    } else {
+        jsonl::import(&a.file, a.grid, a.model, profile)?
+    };
     const SHOWN: usize = 10;
     for w in imp.warnings.iter().take(SHOWN) {
         eprintln!("warning: {w}");
@@ -492,7 +548,7 @@ fn import(a: Import) -> Result<()> {
     // generator 0: not generated, so `pool build` never resumes onto an imported file.
     let header = Header {
         generator: 0,
-        ..Header::new(kind, imp.model, a.grid, 0, count)
+        ..Header::new(kind, imp.model, a.profile.profile, a.grid, 0, count)
     };
     write_scenario_file(&a.out, &header, &imp.records)?;
     eprintln!(
@@ -506,7 +562,7 @@ fn import(a: Import) -> Result<()> {
 }
 
 fn sample(a: Sample) -> Result<()> {
-    let pool = ScenarioFile::open_expecting(&a.pool, None, Some(a.model))
+    let pool = ScenarioFile::open_expecting(&a.pool, None, Some(a.model), a.profile.profile)
         .with_context(|| format!("reading pool {}", a.pool.display()))?;
     let index = PoolIndex::build(&pool)?;
     let cells = index.cells() as usize;
@@ -607,10 +663,12 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
         ..BoxRules::default()
     };
     let start = std::time::Instant::now();
-    let st = box_stats(a.model, rules, a.grid, a.samples, a.seed)?;
+    let profile = a.profile.profile;
+    let st = box_stats(a.model, profile, rules, a.grid, a.samples, a.seed)?;
     println!(
-        "baseline box, {}, edge {} m, {} obstacles, seed {} ({:.1} s)",
+        "baseline box, {}, profile {}, edge {} m, {} obstacles, seed {} ({:.1} s)",
         a.model,
+        profile.name(),
         a.edge,
         a.obstacles,
         a.seed,
@@ -632,6 +690,7 @@ fn pool_build(a: PoolBuild) -> Result<()> {
         grid: a.grid,
         threads: a.threads,
         progress: !a.quiet,
+        profile: a.profile.profile,
         ..BuildOptions::new(a.model, a.size, a.seed)
     };
     let r =
@@ -660,13 +719,14 @@ fn pool_build(a: PoolBuild) -> Result<()> {
 }
 
 fn pool_stats(a: PoolStats) -> Result<()> {
-    let f = ScenarioFile::open(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
+    let f = open_scenarios(&a.file, a.profile)?;
     let h = f.header();
     println!(
-        "{}: {} of model {}, {} records, seed {}, grid {}x{}",
+        "{}: {} of model {}, profile {}, {} records, seed {}, grid {}x{}",
         a.file.display(),
         h.kind,
         h.model,
+        h.profile.name(),
         f.len(),
         h.seed,
         h.grid_u,
@@ -708,6 +768,7 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         let model = a.model.context("--model is required (or --config)")?;
         TrainConfig {
             model,
+            profile: RiskProfile::default(),
             env: EnvKind::Scenarios,
             cr_dist: "mu1-s0.2".into(),
             obstacles: "1/2/4".into(),
@@ -723,6 +784,9 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     };
     if let Some(v) = a.model {
         cfg.model = v;
+    }
+    if let Some(v) = a.profile {
+        cfg.profile = v;
     }
     if let Some(v) = a.env {
         cfg.env = v;
@@ -848,15 +912,15 @@ fn load_policy(path: &std::path::Path, model: ModelKind) -> Result<ActFn> {
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<()> {
-    let file = ScenarioFile::open(&a.scenarios)?;
-    let model = file.header().model;
+    let file = open_scenarios(&a.scenarios, a.profile)?;
+    let (model, profile) = (file.header().model, a.profile.profile);
     let act = load_policy(&a.actor, model)?;
     let mut records = file.read_all()?;
     if let Some(n) = a.limit {
         records.truncate(n);
     }
     let cells = file.header().cells();
-    let summary = veer_train::with_model!(model, |m| veer_train::eval::evaluate(
+    let summary = veer_train::with_model!(model, profile, |m| veer_train::eval::evaluate(
         &m, &records, cells, &act
     ))?;
     println!(
@@ -876,7 +940,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         std::fs::create_dir_all(&dir)?;
         for (i, r) in records.iter().take(a.plot).enumerate() {
             let mut trace = Vec::new();
-            let res = veer_train::with_model!(model, |m| veer_train::eval::run_episode(
+            let res = veer_train::with_model!(model, profile, |m| veer_train::eval::run_episode(
                 &m,
                 r,
                 &act,
@@ -891,7 +955,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
                 &path,
                 &veer_train::plot::TrajectoryPlot {
                     title,
-                    r_coll: model.preset().r_coll,
+                    r_coll: file.header().preset().collision_distance(),
                     trace: &trace,
                 },
             )?;
@@ -903,8 +967,8 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
 
 fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     use veer_train::quantize;
-    let file = ScenarioFile::open(&a.calibrate)?;
-    let model = file.header().model;
+    let file = open_scenarios(&a.calibrate, a.profile)?;
+    let (model, profile) = (file.header().model, a.profile.profile);
     let mut actor = read_actor(&a.actor, Some(model))?;
     if actor.model.is_empty() {
         actor.model = model.name().into();
@@ -916,7 +980,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         records.truncate(n);
     }
     let n_in = usize::from(actor.widths[0]);
-    let calibration = veer_train::with_model!(model, |m| quantize::collect_observations(
+    let calibration = veer_train::with_model!(model, profile, |m| quantize::collect_observations(
         &m,
         &records,
         n_in,
@@ -944,7 +1008,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     let q8_policy = load_policy(&a.out, model)?;
     let cells = file.header().cells();
     for (name, p) in [("f32", &f32_policy), ("int8", &q8_policy)] {
-        let s = veer_train::with_model!(model, |m| veer_train::eval::evaluate(
+        let s = veer_train::with_model!(model, profile, |m| veer_train::eval::evaluate(
             &m, &records, cells, p
         ))?;
         println!(

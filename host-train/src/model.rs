@@ -4,7 +4,7 @@
 //! re-implemented here.
 
 use veer_core::dynamics::{Bicycle, Kvlcc2, PointMass};
-use veer_core::preset::Preset;
+use veer_core::preset::{Preset, RiskProfile};
 
 /// A dynamics model, as the CLI spells it: `point-mass`, `robot`, `kvlcc2`.
 #[derive(
@@ -48,7 +48,7 @@ impl ModelKind {
         Self::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// The model's SPEC §2 preset.
+    /// The model's SPEC §2 preset (under the default risk profile, `authors`).
     pub fn preset(self) -> Preset {
         match self {
             ModelKind::PointMass => PointMass::default().preset,
@@ -73,14 +73,41 @@ impl std::str::FromStr for ModelKind {
     }
 }
 
-/// Runs generic code on the veer-core model of a [`ModelKind`], with its `Default` (SPEC) preset:
+/// Parses a risk profile name for clap (`--profile authors|paper-text`).
+pub fn parse_profile(s: &str) -> Result<RiskProfile, String> {
+    RiskProfile::from_name(s).ok_or_else(|| {
+        format!("unknown risk profile `{s}` (expected one of: authors, paper-text)")
+    })
+}
+
+/// serde for a [`RiskProfile`] by its name (`#[serde(with = "veer_train::model::profile_name")]`).
+pub mod profile_name {
+    use veer_core::preset::RiskProfile;
+
+    /// Writes the profile's name.
+    pub fn serialize<S: serde::Serializer>(p: &RiskProfile, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(p.name())
+    }
+
+    /// Reads a profile name.
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<RiskProfile, D::Error> {
+        let name = <String as serde::Deserialize>::deserialize(d)?;
+        super::parse_profile(&name).map_err(serde::de::Error::custom)
+    }
+}
+
+/// Runs generic code on the veer-core model of a [`ModelKind`], with its `Default` (SPEC) preset,
+/// under the default risk profile or the one given:
 ///
 /// ```
 /// use veer_core::dynamics::Dynamics;
+/// use veer_core::preset::RiskProfile;
 /// use veer_train::{model::ModelKind, with_model};
 /// let kind = ModelKind::Robot;
 /// let dt = with_model!(kind, |m| m.preset().dt);
 /// assert_eq!(dt, 0.1);
+/// let d = with_model!(kind, RiskProfile::PaperText, |m| m.preset().collision_distance());
+/// assert_eq!(d, 12.0);
 /// ```
 ///
 /// The body is compiled once per model (monomorphised), so it can call generic functions
@@ -88,21 +115,28 @@ impl std::str::FromStr for ModelKind {
 #[macro_export]
 macro_rules! with_model {
     ($kind:expr, |$m:ident| $body:expr) => {
+        $crate::with_model!($kind, ::veer_core::preset::RiskProfile::default(), |$m| $body)
+    };
+    ($kind:expr, $profile:expr, |$m:ident| $body:expr) => {{
+        let profile: ::veer_core::preset::RiskProfile = $profile;
         match $kind {
             $crate::model::ModelKind::PointMass => {
-                let $m = ::veer_core::dynamics::PointMass::default();
+                let mut $m = ::veer_core::dynamics::PointMass::default();
+                $m.preset.profile = profile;
                 $body
             }
             $crate::model::ModelKind::Robot => {
-                let $m = ::veer_core::dynamics::Bicycle::default();
+                let mut $m = ::veer_core::dynamics::Bicycle::default();
+                $m.preset.profile = profile;
                 $body
             }
             $crate::model::ModelKind::Kvlcc2 => {
-                let $m = ::veer_core::dynamics::Kvlcc2::default();
+                let mut $m = ::veer_core::dynamics::Kvlcc2::default();
+                $m.preset.profile = profile;
                 $body
             }
         }
-    };
+    }};
 }
 
 #[cfg(test)]

@@ -31,6 +31,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use veer_core::baseline::{BoxEpisode, BoxRules};
+use veer_core::preset::RiskProfile;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::Episode;
 use veer_core::state::Action;
@@ -51,6 +52,11 @@ pub enum EnvKind {
 pub struct TrainConfig {
     /// Dynamics model.
     pub model: ModelKind,
+    /// Risk profile (SPEC §4–6: collision distance, CR, placement) of the episodes, the pool and
+    /// the validation set. Absent in configs written before profiles existed, which all ran
+    /// under `paper-text`.
+    #[serde(with = "crate::model::profile_name", default = "paper_text")]
+    pub profile: RiskProfile,
     /// Training environment.
     pub env: EnvKind,
     /// CR distribution (`mu1-s0.2`, `uniform`, `bin0.6-0.8`, …; scenarios env only).
@@ -77,6 +83,10 @@ pub struct TrainConfig {
     pub qat_from: Option<u64>,
     /// TD3's hyperparameters (paper Table hyperparams and SPEC §8).
     pub td3: Hyperparameters,
+}
+
+fn paper_text() -> RiskProfile {
+    RiskProfile::PaperText
 }
 
 /// One line of `metrics.csv`.
@@ -294,7 +304,9 @@ pub fn train(
         "validate_every and checkpoint_every must be positive"
     );
     cfg.td3.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    crate::with_model!(cfg.model, |m| run(m, cfg, dir, resume, stop, progress))
+    crate::with_model!(cfg.model, cfg.profile, |m| run(
+        m, cfg, dir, resume, stop, progress
+    ))
 }
 
 fn run<D: Dynamics + Clone + Sync>(
@@ -331,7 +343,7 @@ fn run<D: Dynamics + Clone + Sync>(
     }
     write_file(&config_path, config_text.as_bytes())?;
 
-    let validation = ValidationSet::load(&cfg.validation, cfg.model)?;
+    let validation = ValidationSet::load(&cfg.validation, cfg.model, cfg.profile)?;
     // The environment's streams come from a seed of their own, so that they never coincide with
     // TD3's (seeded with the run seed itself).
     let env_seed = cfg.seed ^ 0x9E37_79B9_7F4A_7C15;
@@ -342,7 +354,7 @@ fn run<D: Dynamics + Clone + Sync>(
                 .pool
                 .as_ref()
                 .context("the scenarios environment needs --pool")?;
-            let pool = ScenarioFile::open_expecting(pool_path, None, Some(cfg.model))?;
+            let pool = ScenarioFile::open_expecting(pool_path, None, Some(cfg.model), cfg.profile)?;
             let cr = CrDistribution::parse(&cfg.cr_dist)?;
             let ratio = ObstacleRatio::parse(&cfg.obstacles)?;
             let sampler = Sampler::new(PoolIndex::build(&pool)?, &cr, &ratio, env_seed)?;

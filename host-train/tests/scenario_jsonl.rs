@@ -1,6 +1,7 @@
 //! JSONL interchange: a lossless round trip, line-numbered errors, CR recomputed on import.
 
 use veer_core::risk::Grid;
+use veer_core::preset::RiskProfile;
 use veer_train::model::ModelKind;
 use veer_train::scenario::jsonl::{self, JsonlError};
 use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
@@ -27,7 +28,7 @@ fn export_import_round_trip_is_lossless() {
     ] {
         assert!(first.get(key).is_some(), "{key}");
     }
-    let imp = jsonl::import(&j, Grid::default(), Some(ModelKind::PointMass)).unwrap();
+    let imp = jsonl::import(&j, Grid::default(), Some(ModelKind::PointMass), RiskProfile::Authors).unwrap();
     assert!(imp.warnings.is_empty(), "{:?}", imp.warnings);
     assert_eq!(imp.records, pool.read_all().unwrap());
 }
@@ -36,7 +37,7 @@ fn import_text(text: &str) -> Result<jsonl::Imported, JsonlError> {
     let dir = tempfile::tempdir().unwrap();
     let j = dir.path().join("x.jsonl");
     std::fs::write(&j, text).unwrap();
-    jsonl::import(&j, Grid::default(), None)
+    jsonl::import(&j, Grid::default(), None, RiskProfile::Authors)
 }
 
 const GOOD: &str = r#"{"model":"point-mass","agent":{"x":0,"y":0,"psi":0,"u":1.5,"v":0,"r":0},"obstacles":[{"x":15,"y":0,"heading":3.14159,"speed":1}],"n_obst":1,"cr":1.0,"cr_hits":121,"cr_cells":121}"#;

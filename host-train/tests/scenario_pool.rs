@@ -5,6 +5,7 @@ use std::fs::OpenOptions;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
+use veer_core::preset::RiskProfile;
 use veer_train::model::ModelKind;
 use veer_train::scenario::format::{FormatError, HEADER_LEN, RECORD_LEN};
 use veer_train::scenario::generator::Generator;
@@ -191,9 +192,14 @@ fn reader_rejects_bad_files_with_typed_errors() {
         write(&bad).unwrap().record(0),
         Err(FormatError::BadRecord { index: 0, .. })
     ));
-    let e = ScenarioFile::open_expecting(&p, None, Some(ModelKind::Kvlcc2)).unwrap_err();
+    let authors = RiskProfile::Authors;
+    let e = ScenarioFile::open_expecting(&p, None, Some(ModelKind::Kvlcc2), authors).unwrap_err();
     assert!(matches!(e, FormatError::ModelMismatch { .. }), "{e}");
     assert!(e.to_string().contains("kvlcc2") && e.to_string().contains("point-mass"));
+    // A file is never read under another risk profile than its own.
+    let e = ScenarioFile::open_expecting(&p, None, None, RiskProfile::PaperText).unwrap_err();
+    assert!(matches!(e, FormatError::ProfileMismatch { .. }), "{e}");
+    assert!(e.to_string().contains("--profile authors"), "{e}");
     let missing = ScenarioFile::open(&dir.path().join("none.pool")).unwrap_err();
     assert!(matches!(missing, FormatError::Io { .. }));
     assert_eq!(ScenarioFile::open(&p).unwrap().len(), 10);

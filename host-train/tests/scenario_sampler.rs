@@ -1,5 +1,6 @@
 //! Chi-square goodness of fit of the sampler against its target joint distribution
-//! (N_obst × CR level) on a small point-mass pool; a wrong target must be rejected.
+//! (N_obst × CR level) on a small point-mass pool, for all 7 × 3 + 5 distributions and without
+//! renormalisation; a wrong target must be rejected.
 
 use veer_train::model::ModelKind;
 use veer_train::scenario::gof::{chi_square, Gof};
@@ -13,7 +14,7 @@ fn pool() -> (tempfile::TempDir, PoolIndex) {
     let path = dir.path().join("pm.pool");
     build_pool(
         &path,
-        &BuildOptions::new(ModelKind::PointMass, 20_000, 2024),
+        &BuildOptions::new(ModelKind::PointMass, 100_000, 2024),
     )
     .unwrap();
     let f = ScenarioFile::open(&path).unwrap();
@@ -21,10 +22,13 @@ fn pool() -> (tempfile::TempDir, PoolIndex) {
 }
 
 /// Draw counts flattened over (n, hits), and the sampler's own target, flattened alike.
+/// Panics if the sampler had to renormalise (a level or an N missing from the pool).
 fn draw(ix: &PoolIndex, cr: &str, ratio: &str, seed: u64) -> (Vec<u64>, Vec<f64>) {
+    let name = format!("{cr} {ratio}");
     let cr = CrDistribution::parse(cr).unwrap();
     let ratio = ObstacleRatio::parse(ratio).unwrap();
     let mut s = Sampler::new_quiet(ix.clone(), &cr, &ratio, seed).unwrap();
+    assert!(s.warnings().is_empty(), "{name}: {:?}", s.warnings());
     let cells = ix.cells() as usize + 1;
     let mut counts = vec![0u64; 3 * cells];
     for _ in 0..DRAWS {
@@ -46,14 +50,19 @@ fn report(what: &str, g: &Gof) {
 #[test]
 fn sampler_matches_its_target_and_rejects_a_wrong_one() {
     let (_dir, ix) = pool();
-    let cases = [
-        ("uniform", "1/1/1"),
-        ("mu1-s0.2", "1/2/4"),
-        ("mu0-s0.3", "4/2/1"),
-        ("mu1-s0.5", "1/1/1"),
-        ("bin0.6-0.8", "1/1/1"),
-        ("bin0.8-1", "1/2/4"),
+    // Every named distribution with every ratio, and the five bins: under the authors' profile the
+    // pool holds every (N_obst, level) cell, so none needs renormalising (`draw` checks).
+    let named = [
+        "mu0-s0.2", "mu0-s0.3", "mu0-s0.5", "uniform", "mu1-s0.5", "mu1-s0.3", "mu1-s0.2",
     ];
+    let mut cases: Vec<(&str, &str)> = named
+        .iter()
+        .flat_map(|&cr| ["1/2/4", "1/1/1", "4/2/1"].map(|r| (cr, r)))
+        .collect();
+    cases.extend(
+        ["bin0-0.2", "bin0.2-0.4", "bin0.4-0.6", "bin0.6-0.8", "bin0.8-1"].map(|b| (b, "1/1/1")),
+    );
+    assert_eq!(cases.len(), 7 * 3 + 5);
     for (k, (cr, ratio)) in cases.iter().enumerate() {
         let (counts, target) = draw(&ix, cr, ratio, 100 + k as u64);
         let g = chi_square(&counts, &target);

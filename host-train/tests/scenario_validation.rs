@@ -2,7 +2,10 @@
 
 use std::collections::HashSet;
 use veer_core::dynamics::Bicycle;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
+
+const AUTHORS: RiskProfile = RiskProfile::Authors;
 use veer_train::model::ModelKind;
 use veer_train::scenario::format::FormatError;
 use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
@@ -13,13 +16,13 @@ fn generated_set_is_balanced_valid_and_reproducible() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.val"), dir.path().join("b.val"));
     let grid = Grid::default();
-    let make = || validation::generated(ModelKind::Robot, grid, 300, 4, 1.5, 2_000_000).unwrap();
+    let make = || validation::generated(ModelKind::Robot, AUTHORS, grid, 300, 4, 1.5, 2_000_000).unwrap();
     let records = make();
-    validation::write(&a, ModelKind::Robot, grid, 4, &records).unwrap();
-    validation::write(&b, ModelKind::Robot, grid, 4, &make()).unwrap();
+    validation::write(&a, ModelKind::Robot, AUTHORS, grid, 4, &records).unwrap();
+    validation::write(&b, ModelKind::Robot, AUTHORS, grid, 4, &make()).unwrap();
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 
-    let set = ValidationSet::load(&a, ModelKind::Robot).unwrap();
+    let set = ValidationSet::load(&a, ModelKind::Robot, AUTHORS).unwrap();
     assert_eq!(set.len(), 300);
     assert_eq!(set.header().count, 300);
     let mut per_n = [0; 3];
@@ -40,11 +43,11 @@ fn generated_set_is_balanced_valid_and_reproducible() {
         levels.len()
     );
 
-    let e = ValidationSet::load(&a, ModelKind::PointMass).unwrap_err();
+    let e = ValidationSet::load(&a, ModelKind::PointMass, AUTHORS).unwrap_err();
     assert!(matches!(e, FormatError::ModelMismatch { .. }), "{e}");
     let pool = dir.path().join("p.pool");
     build_pool(&pool, &BuildOptions::new(ModelKind::Robot, 100, 1)).unwrap();
-    let e = ValidationSet::load(&pool, ModelKind::Robot).unwrap_err();
+    let e = ValidationSet::load(&pool, ModelKind::Robot, AUTHORS).unwrap_err();
     assert!(matches!(e, FormatError::WrongKind { .. }), "{e}");
 }
 

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_train::export::ActorParams;
 use veer_train::model::ModelKind;
@@ -19,13 +20,15 @@ fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let file = ScenarioFile::open(&pool).unwrap();
     let val = dir.join("pm.val");
     let records = validation::from_pool(&file, 30, 4).unwrap();
-    validation::write(&val, ModelKind::PointMass, Grid::default(), 4, &records).unwrap();
+    let profile = RiskProfile::default();
+    validation::write(&val, ModelKind::PointMass, profile, Grid::default(), 4, &records).unwrap();
     (pool, val)
 }
 
 fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
     TrainConfig {
         model: ModelKind::PointMass,
+        profile: RiskProfile::default(),
         env,
         cr_dist: "uniform".into(),
         obstacles: "1/1/1".into(),

@@ -29,6 +29,10 @@ pub(crate) struct Arc {
 struct Lanes<const L: usize> {
     x: [f32; L],
     y: [f32; L],
+    /// Heading ψ_k and the next increment A + kB (summed, not from z, to keep ψ unwrapped).
+    psi: [f32; L],
+    dpsi: [f32; L],
+    b: [f32; L],
     u: [f32; L],
     du: [f32; L],
     zs: [f32; L],
@@ -54,6 +58,8 @@ impl<const L: usize> Lanes<L> {
             self.y[i] += h * (u0 * zs + v * zc + u1 * zs1 + v * zc1);
             self.u[i] = u1;
             (self.zs[i], self.zc[i]) = (zs1, zc1);
+            self.psi[i] += self.dpsi[i];
+            self.dpsi[i] += self.b[i];
             let (qs, qc) = (self.qs[i], self.qc[i]);
             (self.ws[i], self.wc[i]) = (ws * qc + wc * qs, wc * qc - ws * qs);
         }
@@ -63,7 +69,10 @@ impl<const L: usize> Lanes<L> {
 /// Runs `L` arcs from `start` (sway `v` held) for `steps` steps of `dt`, with the contract of
 /// [`super::Dynamics::rollout_lanes`].
 #[inline(always)]
-pub(crate) fn rollout<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> bool>(
+pub(crate) fn rollout<
+    const L: usize,
+    F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
+>(
     start: &State,
     v: f32,
     arcs: &[Arc; L],
@@ -75,6 +84,9 @@ pub(crate) fn rollout<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> boo
     let mut l = Lanes {
         x: [start.pose.x; L],
         y: [start.pose.y; L],
+        psi: [psi; L],
+        dpsi: arcs.map(|a| a.a),
+        b: arcs.map(|a| a.b),
         u: [start.twist.u; L],
         du: arcs.map(|a| a.du),
         zs: arcs.map(|a| sin(psi + a.course)),
@@ -87,7 +99,7 @@ pub(crate) fn rollout<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> boo
     let h = 0.5 * dt;
     for k in 1..=steps {
         l.step(h, v);
-        if visit(k, &l.x, &l.y) {
+        if visit(k, &l.x, &l.y, &l.psi) {
             return true;
         }
     }

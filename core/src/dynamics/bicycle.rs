@@ -11,8 +11,8 @@
 use super::arc::{self, Arc};
 use super::{paper_step, Dynamics, PaperScheme};
 use crate::math::{atan, cos, deg, sin, tan};
-use crate::preset::{Interval, Preset};
-use crate::state::{Action, State, Twist};
+use crate::preset::{Interval, Preset, RiskProfile};
+use crate::state::{State, Twist};
 
 /// Bicycle-robot parameters (paper Table robot_parameters).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +64,8 @@ impl Default for Bicycle {
                 r0: Interval::new(0.0, 0.0),
                 obstacle_speed: Interval::new(0.0, 4.0),
                 observe_v: false,
+                profile: RiskProfile::Authors,
+                aim_action: 2.0,
             },
         }
     }
@@ -114,10 +116,10 @@ impl Dynamics for Bicycle {
         &self.preset
     }
 
-    fn input(&self, a: Action) -> BicycleInput {
+    fn input_at(&self, au: f32, ar: f32) -> BicycleInput {
         BicycleInput {
-            tau_u: a.au() * self.tau_u_max,
-            delta: a.ar() * self.delta_max,
+            tau_u: au * self.tau_u_max,
+            delta: ar * self.delta_max,
         }
     }
 
@@ -131,7 +133,7 @@ impl Dynamics for Bicycle {
 
     /// The same recurrence as [`Dynamics::step`] without per-step trigonometry (`dynamics/arc.rs`).
     #[inline(always)]
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
         inputs: &[BicycleInput; L],

@@ -107,8 +107,8 @@
 
 use super::{rk4, Dynamics};
 use crate::math::{abs, atan2, cos, deg, exp, sin, sqrt};
-use crate::preset::{Interval, Preset};
-use crate::state::{Action, State};
+use crate::preset::{Interval, Preset, RiskProfile};
+use crate::state::State;
 use core::f32::consts::PI;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -332,6 +332,8 @@ impl Default for Kvlcc2 {
                 r0: Interval::new(-4e-3, 4e-3),
                 obstacle_speed: Interval::new(0.0, 8.0),
                 observe_v: true,
+                profile: RiskProfile::Authors,
+                aim_action: 1.0,
             },
         }
     }
@@ -617,10 +619,10 @@ impl Dynamics for Kvlcc2 {
     }
 
     /// n_P = (a_u + 1)/2 · n_P,max, δ = a_r · δ_max (SPEC §2).
-    fn input(&self, a: Action) -> Kvlcc2Input {
+    fn input_at(&self, au: f32, ar: f32) -> Kvlcc2Input {
         Kvlcc2Input {
-            n_p: 0.5 * (a.au() + 1.0) * self.n_p_max,
-            delta: a.ar() * self.delta_max,
+            n_p: 0.5 * (au + 1.0) * self.n_p_max,
+            delta: ar * self.delta_max,
         }
     }
 
@@ -643,6 +645,7 @@ impl Dynamics for Kvlcc2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state::Action;
     extern crate std;
 
     fn ship() -> Kvlcc2 {

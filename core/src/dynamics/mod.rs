@@ -39,19 +39,29 @@ pub trait Dynamics {
     fn preset(&self) -> &Preset;
 
     /// Maps a normalised action to the physical input (SPEC §2, "action a_u → / a_r →").
-    fn input(&self, action: Action) -> Self::Input;
+    fn input(&self, action: Action) -> Self::Input {
+        self.input_at(action.au(), action.ar())
+    }
+
+    /// The same linear map at any (a_u, a_r), also beyond ±1: the `authors` placement draws its
+    /// aiming actions from U(−2, 2)² (SPEC §5). The one definition of the map; [`Dynamics::input`]
+    /// calls it on the clamped action.
+    fn input_at(&self, au: f32, ar: f32) -> Self::Input;
 
     /// Advances `state` by one simulation step Δt = `self.preset().dt` under `input`.
     fn step(&self, state: &State, input: &Self::Input) -> State;
 
     /// Rolls out `L` held inputs from the same `start` in lock step, calling
-    /// `visit(k, xs, ys)` with the `L` positions after step k (k = 1..=steps). Stops early,
+    /// `visit(k, xs, ys, psis)` with the `L` poses after step k (k = 1..=steps). Stops early,
     /// returning `true`, as soon as `visit` returns `true`.
     ///
     /// This is the collision-risk grid's inner loop. The default steps each lane with
     /// [`Dynamics::step`]; a model may override it with a faster evaluation of the same
     /// recurrence, laid out so that the compiler can run the lanes in SIMD (the point mass does).
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<
+        const L: usize,
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
+    >(
         &self,
         start: &State,
         inputs: &[Self::Input; L],
@@ -59,13 +69,19 @@ pub trait Dynamics {
         mut visit: F,
     ) -> bool {
         let mut states = [*start; L];
-        let (mut xs, mut ys) = ([0.0; L], [0.0; L]);
+        let (mut xs, mut ys, mut psis) = ([0.0; L], [0.0; L], [0.0; L]);
         for k in 1..=steps {
-            for (((s, input), x), y) in states.iter_mut().zip(inputs).zip(&mut xs).zip(&mut ys) {
+            for ((((s, input), x), y), psi) in states
+                .iter_mut()
+                .zip(inputs)
+                .zip(&mut xs)
+                .zip(&mut ys)
+                .zip(&mut psis)
+            {
                 *s = self.step(s, input);
-                (*x, *y) = (s.pose.x, s.pose.y);
+                (*x, *y, *psi) = (s.pose.x, s.pose.y, s.pose.psi);
             }
-            if visit(k, &xs, &ys) {
+            if visit(k, &xs, &ys, &psis) {
                 return true;
             }
         }

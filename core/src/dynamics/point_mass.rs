@@ -5,8 +5,8 @@
 
 use super::arc::{self, Arc};
 use super::{paper_step, Dynamics, PaperScheme};
-use crate::preset::{Interval, Preset};
-use crate::state::{Action, State, Twist};
+use crate::preset::{Interval, Preset, RiskProfile};
+use crate::state::{State, Twist};
 
 /// Point-mass parameters (paper Table env_parameter and eq. agent_dyn).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,8 @@ impl Default for PointMass {
                 r0: Interval::new(-0.1, 0.1),
                 obstacle_speed: Interval::new(0.0, 2.0),
                 observe_v: false,
+                profile: RiskProfile::Authors,
+                aim_action: 2.0,
             },
         }
     }
@@ -88,10 +90,10 @@ impl Dynamics for PointMass {
         &self.preset
     }
 
-    fn input(&self, a: Action) -> PointMassInput {
+    fn input_at(&self, au: f32, ar: f32) -> PointMassInput {
         PointMassInput {
-            tau_u: a.au() * self.tau_u_max,
-            tau_r: a.ar() * self.tau_r_max,
+            tau_u: au * self.tau_u_max,
+            tau_r: ar * self.tau_r_max,
         }
     }
 
@@ -102,7 +104,7 @@ impl Dynamics for PointMass {
     /// The same recurrence as [`Dynamics::step`] without per-step trigonometry (`dynamics/arc.rs`),
     /// which brings the 121-rollout collision-risk grid under 50 µs.
     #[inline(always)]
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
         inputs: &[PointMassInput; L],

@@ -10,7 +10,7 @@
 
 use crate::model::ModelKind;
 use std::path::PathBuf;
-use veer_core::preset::{Interval, Preset};
+use veer_core::preset::{Interval, Preset, RiskProfile};
 use veer_core::risk::Grid;
 
 use veer_core::scenario_file::{FileError, RawHeader};
@@ -71,7 +71,7 @@ pub enum FormatError {
     },
     /// A format version this build does not read.
     #[error(
-        "scenario file format version {found} is not supported (this build reads {FORMAT_VERSION})"
+        "scenario file format version {found} is not supported (this build reads 1 and {FORMAT_VERSION})"
     )]
     UnsupportedVersion {
         /// The version in the file.
@@ -106,6 +106,17 @@ pub enum FormatError {
         expected: ModelKind,
         /// What the file holds.
         found: ModelKind,
+    },
+    /// The header names a risk profile this build does not know.
+    #[error("unknown risk profile byte {0} in header")]
+    UnknownProfile(u8),
+    /// The file was made under another risk profile than the one requested.
+    #[error("risk profile mismatch: the file's scenarios and CR were made under `{}`, `{}` was requested (pass --profile {}, or rebuild the file under `{}`)", found.name(), expected.name(), found.name(), expected.name())]
+    ProfileMismatch {
+        /// What the caller wanted.
+        expected: RiskProfile,
+        /// What the file holds.
+        found: RiskProfile,
     },
     /// A record size other than [`RECORD_LEN`].
     #[error("record size {0} in header, this build reads {RECORD_LEN}")]
@@ -177,6 +188,8 @@ pub struct Header {
     pub kind: FileKind,
     /// The dynamics model.
     pub model: ModelKind,
+    /// The risk profile the records (placement and CR) were made under.
+    pub profile: RiskProfile,
     /// Simulation step Δt, s (changes CR).
     pub dt: f32,
     /// Risk horizon t_lim, s (changes CR and the meeting times).
@@ -195,19 +208,27 @@ pub struct Header {
     pub obstacle_speed: Interval,
     /// The seed the records were generated or drawn with.
     pub seed: u64,
-    /// Version of the generation algorithm ([`super::generator::GENERATOR_VERSION`]).
+    /// Version of the generation algorithm ([`super::generator::generator_version`]).
     pub generator: u16,
     /// Number of records, or 0 for a streamed pool (count taken from the file length).
     pub count: u64,
 }
 
 impl Header {
-    /// The header for `model` with its SPEC preset and `grid`.
-    pub fn new(kind: FileKind, model: ModelKind, grid: Grid, seed: u64, count: u64) -> Self {
-        Self::with_preset(kind, model, &model.preset(), grid, seed, count)
+    /// The header for `model` with its SPEC preset under `profile`, and `grid`.
+    pub fn new(
+        kind: FileKind,
+        model: ModelKind,
+        profile: RiskProfile,
+        grid: Grid,
+        seed: u64,
+        count: u64,
+    ) -> Self {
+        let p = model.preset().with_profile(profile);
+        Self::with_preset(kind, model, &p, grid, seed, count)
     }
 
-    /// The header for `model` with an explicit preset.
+    /// The header for `model` with an explicit preset (its profile included).
     pub fn with_preset(
         kind: FileKind,
         model: ModelKind,
@@ -219,6 +240,7 @@ impl Header {
         Header {
             kind,
             model,
+            profile: p.profile,
             dt: p.dt,
             t_lim: p.t_lim,
             r_coll: p.r_coll,
@@ -228,9 +250,26 @@ impl Header {
             r0: p.r0,
             obstacle_speed: p.obstacle_speed,
             seed,
-            generator: super::generator::GENERATOR_VERSION,
+            generator: super::generator::generator_version(p.profile),
             count,
         }
+    }
+
+    /// [`FormatError::ProfileMismatch`] unless the file was made under `profile`.
+    pub fn expect_profile(&self, profile: RiskProfile) -> Result<(), FormatError> {
+        if self.profile == profile {
+            Ok(())
+        } else {
+            Err(FormatError::ProfileMismatch {
+                expected: profile,
+                found: self.profile,
+            })
+        }
+    }
+
+    /// The model's SPEC preset under the file's profile.
+    pub fn preset(&self) -> Preset {
+        self.model.preset().with_profile(self.profile)
     }
 
     /// The action grid.
@@ -248,6 +287,7 @@ impl Header {
     pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
         RawHeader {
             kind: self.kind as u8,
+            profile: self.profile.code(),
             model: RawHeader::model_field(self.model.name()),
             dt: self.dt,
             t_lim: self.t_lim,
@@ -271,7 +311,7 @@ impl Header {
     }
 
     /// Parses and checks a header: length, magic, version, CRC (veer-core's
-    /// [`RawHeader::decode`]), then kind, model, record size, grid.
+    /// [`RawHeader::decode`]), then kind, model, risk profile, record size, grid.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FormatError> {
         let raw = RawHeader::decode(bytes)?;
         let kind = FileKind::from_byte(raw.kind).ok_or(FormatError::UnknownKind(raw.kind))?;
@@ -282,6 +322,9 @@ impl Header {
             .unwrap_or(MODEL_NAME_LEN);
         let name = String::from_utf8_lossy(&raw.model[..end]).into_owned();
         let model = ModelKind::from_name(&name).ok_or(FormatError::UnknownModel(name))?;
+        let profile = raw
+            .risk_profile()
+            .ok_or(FormatError::UnknownProfile(raw.profile))?;
         if usize::from(raw.record_len) != RECORD_LEN {
             return Err(FormatError::BadRecordSize(raw.record_len));
         }
@@ -296,6 +339,7 @@ impl Header {
         Ok(Header {
             kind,
             model,
+            profile,
             dt: raw.dt,
             t_lim: raw.t_lim,
             r_coll: raw.r_coll,
@@ -326,6 +370,7 @@ impl Header {
         }
         cmp!(kind, "file kind");
         cmp!(model, "model");
+        cmp!(profile, "risk profile");
         cmp!(dt, "dt");
         cmp!(t_lim, "t_lim");
         cmp!(r_coll, "r_coll");
@@ -347,7 +392,14 @@ mod tests {
     use veer_core::obstacle::Obstacle;
 
     fn header() -> Header {
-        Header::new(FileKind::Pool, ModelKind::Robot, Grid::default(), 42, 0)
+        Header::new(
+            FileKind::Pool,
+            ModelKind::Robot,
+            RiskProfile::Authors,
+            Grid::default(),
+            42,
+            0,
+        )
     }
 
     #[test]
@@ -383,6 +435,35 @@ mod tests {
         ));
         let other = Header { seed: 43, ..h };
         assert_eq!(h.first_difference(&other).map(|d| d.0), Some("seed"));
+        // The profile is stored (byte 11), read back, and named by first_difference.
+        let paper = Header::new(
+            FileKind::Pool,
+            ModelKind::Robot,
+            RiskProfile::PaperText,
+            Grid::default(),
+            42,
+            0,
+        );
+        let pb = paper.to_bytes();
+        assert_eq!((b[11], pb[11]), (1, 0));
+        assert_eq!(Header::from_bytes(&pb).unwrap(), paper);
+        assert_eq!(paper.generator, 1);
+        assert_eq!(h.first_difference(&paper).map(|d| d.0), Some("risk profile"));
+        // A format-1 file (byte 11 reserved as 0) reads as paper-text.
+        let mut v1 = pb;
+        v1[8] = 1;
+        let crc = crc32fast::hash(&v1[..92]);
+        v1[92..].copy_from_slice(&crc.to_le_bytes());
+        assert_eq!(Header::from_bytes(&v1).unwrap().profile, RiskProfile::PaperText);
+        // An unknown profile byte is refused.
+        let mut bad = pb;
+        bad[11] = 7;
+        let crc = crc32fast::hash(&bad[..92]);
+        bad[92..].copy_from_slice(&crc.to_le_bytes());
+        assert!(matches!(
+            Header::from_bytes(&bad),
+            Err(FormatError::UnknownProfile(7))
+        ));
         assert_eq!(h.first_difference(&h), None);
     }
 

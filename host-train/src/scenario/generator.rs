@@ -5,40 +5,59 @@
 //!
 //! 1. u₀ ~ U[preset.u0], r₀ ~ U[preset.r0] (the agent starts at η₀ = 0 with v₀ = 0);
 //! 2. N_obst ~ U{1, 2, 3};
-//! 3. for each obstacle: heading ψ_o ~ U[0, 2π), speed ~ U[preset.obstacle_speed], a grid cell
-//!    (i_u ~ U{0..N_u−1}, then i_r ~ U{0..N_r−1}) and a meeting time t_c ~ U[0.2 t_lim, t_lim],
-//!    rounded to the step k = round(t_c / Δt), clamped to 1..=preset.risk_steps().
-//!    The agent's position p_k after k steps of that held action comes from the model's own
-//!    `Dynamics::rollout_lanes` (one lane), the very recurrence the CR uses, and the obstacle
-//!    starts at p_k − v_o·kΔt, so it is exactly at p_k at step k: every obstacle threatens at
-//!    least that action, and no generated scenario has CR = 0;
+//! 3. each obstacle by the placement of the preset's [`RiskProfile`]:
+//!    - `authors` (generator version 2): an aiming action (A_u, A_r) ~ U(−A, A)² with
+//!      A = preset.aim_action (the input map extended linearly, `Dynamics::input_at`); the agent's
+//!      pose (x, y, ψ) after k = round(t_lim/Δt) steps of it (t_m = t_lim); the aim point
+//!      p = (x, y) + R_coll·(cos ψ, sin ψ), one collision distance ahead; a velocity
+//!      (v_x, v_y) ~ U(−v_max, v_max)² with v_max = preset.obstacle_speed.hi, stored as heading
+//!      atan2(v_y, v_x) ∈ [0, 2π) and speed; the obstacle starts at p − v·kΔt. This reproduces
+//!      the authors' published scenario files, whose CR spans every level 1…120.
+//!    - `paper-text` (generator version 1): heading ψ_o ~ U[0, 2π), speed ~
+//!      U[preset.obstacle_speed], a grid cell (i_u ~ U{0..N_u−1}, then i_r ~ U{0..N_r−1}) and a
+//!      meeting time t_c ~ U[0.2 t_lim, t_lim], rounded to the step k = round(t_c / Δt), clamped
+//!      to 1..=round(t_lim/Δt); the obstacle starts at p_k − v·kΔt, exactly at the agent's
+//!      position p_k on that grid trajectory at step k, so no such scenario has CR = 0.
+//!
+//!    Poses come from the model's own `Dynamics::rollout_lanes` (one lane), the very recurrence
+//!    the CR uses;
 //! 4. CR over all obstacles together by `veer_core::risk::collision_risk` on the grid.
 //!
 //! Uniform values come from raw ChaCha8 output ([`super::rng`]); change anything in this list and
-//! bump [`GENERATOR_VERSION`], which pool headers record so that resuming refuses to mix versions.
+//! bump [`generator_version`], which file headers record so that resuming refuses to mix versions.
 
 use super::format::Record;
 use super::rng::{below, stream, uniform, unit};
+use rand_chacha::ChaCha8Rng;
 use veer_core::dynamics::Dynamics;
 use veer_core::obstacle::Obstacle;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_core::state::State;
 
-/// Version of the generation algorithm above, stored in file headers.
-pub const GENERATOR_VERSION: u16 = 1;
+/// Version of the generation algorithm of `profile` (module docs), stored in file headers.
+pub const fn generator_version(profile: RiskProfile) -> u16 {
+    match profile {
+        RiskProfile::PaperText => 1,
+        RiskProfile::Authors => 2,
+    }
+}
 
 /// How an obstacle was placed (for tests and inspection; not stored in files).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placement {
     /// The obstacle at t = 0.
     pub obstacle: Obstacle,
-    /// The grid cell (a_u index, a_r index) whose trajectory it meets.
-    pub cell: (u16, u16),
-    /// The meeting step k (t_c = kΔt).
+    /// The (unclamped) action (a_u, a_r) of the trajectory it was aimed at.
+    pub action: (f32, f32),
+    /// The meeting step k (at t = kΔt the obstacle is at `aim`).
     pub step: u32,
-    /// The agent's position p_k on that trajectory.
-    pub meet: (f32, f32),
+    /// The agent's pose (x, y, ψ) after k steps of `action`.
+    pub pose: (f32, f32, f32),
+    /// Where the obstacle is at step k: the agent's position (`paper-text`) or one collision
+    /// distance ahead of it (`authors`).
+    pub aim: (f32, f32),
 }
 
 /// A seeded generator for one model and grid.
@@ -50,7 +69,8 @@ pub struct Generator<D: Dynamics> {
 }
 
 impl<D: Dynamics> Generator<D> {
-    /// A generator of `model`'s scenarios on `grid` with `seed`.
+    /// A generator of `model`'s scenarios on `grid` with `seed`, placed by the model preset's
+    /// risk profile.
     pub fn new(model: D, grid: Grid, seed: u64) -> Self {
         Generator { model, grid, seed }
     }
@@ -83,38 +103,12 @@ impl<D: Dynamics> Generator<D> {
         let r0 = uniform(&mut rng, p.r0.lo, p.r0.hi);
         let n_obst = 1 + below(&mut rng, MAX_OBSTACLES as u64) as usize;
         let agent = State::new(0.0, 0.0, 0.0, u0, 0.0, r0);
-        let max_step = p.risk_steps().max(1);
-        let mut placements = Vec::with_capacity(n_obst);
-        for _ in 0..n_obst {
-            let psi = (std::f64::consts::TAU * unit(&mut rng)) as f32;
-            let speed = uniform(&mut rng, p.obstacle_speed.lo, p.obstacle_speed.hi).max(0.0);
-            let iu = below(&mut rng, u64::from(self.grid.n_u())) as u16;
-            let ir = below(&mut rng, u64::from(self.grid.n_r())) as u16;
-            let t_c = 0.2 * f64::from(p.t_lim) + 0.8 * f64::from(p.t_lim) * unit(&mut rng);
-            let step = ((t_c / f64::from(p.dt)).round() as u32).clamp(1, max_step);
-            let meet = self.position_after(&agent, self.grid.action(iu, ir), step);
-            let heading_only = Obstacle {
-                x: 0.0,
-                y: 0.0,
-                psi,
-                speed,
-            };
-            let (vx, vy) = heading_only.velocity();
-            // The same t the CR evaluates obstacle positions at (risk.rs: k as f32 * dt).
-            let t = step as f32 * p.dt;
-            let obstacle = Obstacle {
-                x: meet.0 - vx * t,
-                y: meet.1 - vy * t,
-                psi,
-                speed,
-            };
-            placements.push(Placement {
-                obstacle,
-                cell: (iu, ir),
-                step,
-                meet,
-            });
-        }
+        let placements: Vec<Placement> = (0..n_obst)
+            .map(|_| match p.profile {
+                RiskProfile::Authors => self.aimed_ahead(&mut rng, &agent),
+                RiskProfile::PaperText => self.met_on_grid(&mut rng, &agent),
+            })
+            .collect();
         let mut obstacles = [Obstacle::default(); MAX_OBSTACLES];
         for (slot, pl) in obstacles.iter_mut().zip(&placements) {
             *slot = pl.obstacle;
@@ -135,24 +129,90 @@ impl<D: Dynamics> Generator<D> {
         (record, placements)
     }
 
-    /// The agent's position after `steps` simulation steps holding `action`, by the model's
+    /// The `authors` placement (module docs).
+    fn aimed_ahead(&self, rng: &mut ChaCha8Rng, agent: &State) -> Placement {
+        let p = self.model.preset();
+        let a = p.aim_action;
+        let action = (uniform(rng, -a, a), uniform(rng, -a, a));
+        let v = p.obstacle_speed.hi;
+        let (vx, vy) = (uniform(rng, -v, v), uniform(rng, -v, v));
+        let step = p.meeting_steps().max(1);
+        let pose = self.pose_after(agent, self.model.input_at(action.0, action.1), step);
+        let reach = p.collision_distance();
+        let aim = (
+            pose.0 + reach * libm::cosf(pose.2),
+            pose.1 + reach * libm::sinf(pose.2),
+        );
+        let heading = libm::atan2f(vy, vx);
+        let psi = if heading < 0.0 {
+            heading + std::f32::consts::TAU
+        } else {
+            heading
+        };
+        Self::placed(action, step, pose, aim, psi, libm::hypotf(vx, vy), p.dt)
+    }
+
+    /// The `paper-text` placement (module docs).
+    fn met_on_grid(&self, rng: &mut ChaCha8Rng, agent: &State) -> Placement {
+        let p = self.model.preset();
+        let psi = (std::f64::consts::TAU * unit(rng)) as f32;
+        let speed = uniform(rng, p.obstacle_speed.lo, p.obstacle_speed.hi).max(0.0);
+        let iu = below(rng, u64::from(self.grid.n_u())) as u16;
+        let ir = below(rng, u64::from(self.grid.n_r())) as u16;
+        let t_c = 0.2 * f64::from(p.t_lim) + 0.8 * f64::from(p.t_lim) * unit(rng);
+        let step = ((t_c / f64::from(p.dt)).round() as u32).clamp(1, p.meeting_steps().max(1));
+        let a = self.grid.action(iu, ir);
+        let pose = self.pose_after(agent, self.model.input(a), step);
+        let aim = (pose.0, pose.1);
+        Self::placed((a.au(), a.ar()), step, pose, aim, psi, speed, p.dt)
+    }
+
+    /// The obstacle with heading `psi` and `speed` that is at `aim` after `step` steps of `dt`.
+    fn placed(
+        action: (f32, f32),
+        step: u32,
+        pose: (f32, f32, f32),
+        aim: (f32, f32),
+        psi: f32,
+        speed: f32,
+        dt: f32,
+    ) -> Placement {
+        let heading_only = Obstacle {
+            x: 0.0,
+            y: 0.0,
+            psi,
+            speed,
+        };
+        let (vx, vy) = heading_only.velocity();
+        // The same t the CR evaluates obstacle positions at (risk.rs: k as f32 * dt).
+        let t = step as f32 * dt;
+        Placement {
+            obstacle: Obstacle {
+                x: aim.0 - vx * t,
+                y: aim.1 - vy * t,
+                psi,
+                speed,
+            },
+            action,
+            step,
+            pose,
+            aim,
+        }
+    }
+
+    /// The agent's pose (x, y, ψ) after `steps` simulation steps holding `input`, by the model's
     /// `rollout_lanes` (one lane).
-    fn position_after(
-        &self,
-        start: &State,
-        action: veer_core::state::Action,
-        steps: u32,
-    ) -> (f32, f32) {
-        let input = [self.model.input(action)];
-        let mut at = (start.pose.x, start.pose.y);
-        self.model.rollout_lanes(start, &input, steps, |k, xs, ys| {
-            if k == steps {
-                at = (xs[0], ys[0]);
-                true
-            } else {
-                false
-            }
-        });
+    fn pose_after(&self, start: &State, input: D::Input, steps: u32) -> (f32, f32, f32) {
+        let mut at = (start.pose.x, start.pose.y, start.pose.psi);
+        self.model
+            .rollout_lanes(start, &[input], steps, |k, xs, ys, psis| {
+                if k == steps {
+                    at = (xs[0], ys[0], psis[0]);
+                    true
+                } else {
+                    false
+                }
+            });
         at
     }
 }
@@ -175,9 +235,15 @@ mod tests {
         assert_ne!(a[0].to_bytes(), other.record(0).to_bytes());
     }
 
+    fn point_mass(profile: RiskProfile) -> PointMass {
+        let mut m = PointMass::default();
+        m.preset.profile = profile;
+        m
+    }
+
     #[test]
-    fn obstacles_meet_their_trajectory_and_threaten() {
-        let pm = PointMass::default();
+    fn paper_text_obstacles_meet_their_grid_trajectory_and_threaten() {
+        let pm = point_mass(RiskProfile::PaperText);
         let p = pm.preset;
         let g = Generator::new(pm, Grid::default(), 5);
         let mut counts = [0u32; 3];
@@ -189,19 +255,17 @@ mod tests {
             let s = r.scenario().unwrap();
             for pl in &pls {
                 let lo = (0.2 * p.t_lim / p.dt).round() as u32;
-                assert!(pl.step >= lo && pl.step <= p.risk_steps());
+                assert!(pl.step >= lo && pl.step <= p.meeting_steps());
+                assert_eq!(pl.aim, (pl.pose.0, pl.pose.1));
                 let at = pl.obstacle.advanced(pl.step as f32 * p.dt);
-                let miss = ((at.x - pl.meet.0).powi(2) + (at.y - pl.meet.1).powi(2)).sqrt();
+                let miss = ((at.x - pl.aim.0).powi(2) + (at.y - pl.aim.1).powi(2)).sqrt();
                 assert!(miss < 1e-3, "obstacle misses its meeting point by {miss} m");
                 assert!((0.0..std::f32::consts::TAU + 1e-6).contains(&pl.obstacle.psi));
                 assert!(p.obstacle_speed.contains(pl.obstacle.speed));
-                // The chosen action collides: each obstacle threatens at least one trajectory.
+                // The chosen grid action collides: each obstacle threatens at least one trajectory.
                 let alone = Scenario::new(r.agent(), &[pl.obstacle]).unwrap();
-                assert!(collides(
-                    &pm,
-                    &alone,
-                    Grid::default().action(pl.cell.0, pl.cell.1)
-                ));
+                let a = veer_core::state::Action::new(pl.action.0, pl.action.1).unwrap();
+                assert!(collides(&pm, &alone, a));
             }
             assert_eq!(
                 collision_risk(&pm, &s, &Grid::default()).hits,
@@ -209,6 +273,40 @@ mod tests {
             );
         }
         assert!(counts.iter().all(|&c| c > 70), "{counts:?}");
+    }
+
+    #[test]
+    fn authors_obstacles_are_one_collision_distance_ahead_at_t_lim() {
+        let pm = point_mass(RiskProfile::Authors);
+        let g = Generator::new(pm, Grid::default(), 5);
+        let (mut vmax, mut amax, mut zero) = (0.0f32, 0.0f32, 0);
+        for i in 0..300 {
+            let (r, pls) = g.record_with_placements(i);
+            for pl in &pls {
+                assert_eq!(pl.step, 100, "t_m = t_lim = 10 s");
+                // The aim point is R_coll = 3 m ahead of the agent's pose along its heading.
+                let (dx, dy) = (pl.aim.0 - pl.pose.0, pl.aim.1 - pl.pose.1);
+                assert!((dx.hypot(dy) - 3.0).abs() < 1e-4);
+                assert!((dy.atan2(dx) - pl.pose.2).sin().abs() < 1e-4);
+                assert!(dx * pl.pose.2.cos() + dy * pl.pose.2.sin() > 0.0, "ahead, not behind");
+                let at = pl.obstacle.advanced(10.0);
+                assert!((at.x - pl.aim.0).hypot(at.y - pl.aim.1) < 1e-3);
+                // Velocity components in U(−2, 2)², actions in U(−2, 2)².
+                let (vx, vy) = pl.obstacle.velocity();
+                assert!(vx.abs() <= 2.0 + 1e-5 && vy.abs() <= 2.0 + 1e-5);
+                vmax = vmax.max(pl.obstacle.speed);
+                amax = amax.max(pl.action.0.abs()).max(pl.action.1.abs());
+                assert!(pl.action.0.abs() <= 2.0 && pl.action.1.abs() <= 2.0);
+                assert!((0.0..std::f32::consts::TAU).contains(&pl.obstacle.psi));
+            }
+            zero += u32::from(r.hits == 0);
+            let s = r.scenario().unwrap();
+            assert_eq!(collision_risk(&pm, &s, &Grid::default()).hits, u32::from(r.hits));
+        }
+        // Speeds beyond 2 m/s (corners of the square) and actions beyond the grid's ±1 occur.
+        assert!(vmax > 2.2 && amax > 1.8, "{vmax} {amax}");
+        // Aimed beside a trajectory, an obstacle may miss the whole grid: CR = 0 occurs.
+        assert!(zero > 0 && zero < 150, "{zero} of 300 with CR = 0");
     }
 
     #[test]
@@ -222,7 +320,8 @@ mod tests {
         for _ in 0..57 {
             s = b.step(&s, &b.input(a));
         }
-        let (x, y) = g.position_after(&start, a, 57);
+        let (x, y, psi) = g.pose_after(&start, b.input(a), 57);
         assert!((x - s.pose.x).abs() < 1e-3 && (y - s.pose.y).abs() < 1e-3);
+        assert!((psi - s.pose.psi).abs() < 1e-4);
     }
 }

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use veer_core::obstacle::Obstacle;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_core::state::State;
@@ -171,8 +172,14 @@ pub struct Imported {
     pub warnings: Vec<String>,
 }
 
-/// Reads and validates a JSONL file (module docs). `model`, if given, must be every line's.
-pub fn import(path: &Path, grid: Grid, model: Option<ModelKind>) -> Result<Imported, JsonlError> {
+/// Reads and validates a JSONL file (module docs). `model`, if given, must be every line's; the CR
+/// is recomputed under `profile`.
+pub fn import(
+    path: &Path,
+    grid: Grid,
+    model: Option<ModelKind>,
+    profile: RiskProfile,
+) -> Result<Imported, JsonlError> {
     let file = std::fs::File::open(path).map_err(|error| JsonlError::Io {
         path: path.to_path_buf(),
         error,
@@ -259,7 +266,7 @@ pub fn import(path: &Path, grid: Grid, model: Option<ModelKind>) -> Result<Impor
         return Err(FormatError::GridTooLarge(cells).into());
     }
     let mut warnings = Vec::new();
-    let records = with_model!(model, |m| {
+    let records = with_model!(model, profile, |m| {
         parsed
             .iter()
             .map(|(no, s, scenario)| {

@@ -1,5 +1,7 @@
-//! Scenarios: the generator, pool files, the CR-targeted sampler, validation sets and JSONL.
+//! Scenarios: the generator, pool files, the CR-targeted sampler, validation sets, JSONL and the
+//! authors' plain-text layout.
 
+pub mod authors;
 pub mod format;
 pub mod generator;
 pub mod gof;

@@ -21,6 +21,7 @@ use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use veer_core::dynamics::Dynamics;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 
 /// Records generated per chunk (one rayon task).
@@ -38,6 +39,8 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> FormatError + '_ {
 pub struct BuildOptions {
     /// The dynamics model.
     pub model: ModelKind,
+    /// The risk profile (placement and CR; default `authors`).
+    pub profile: RiskProfile,
     /// Number of records the finished file holds.
     pub size: u64,
     /// The seed.
@@ -54,10 +57,12 @@ pub struct BuildOptions {
 }
 
 impl BuildOptions {
-    /// Options for `size` records of `model` with `seed`, the default grid, all cores, no bar.
+    /// Options for `size` records of `model` with `seed`, the default profile and grid, all
+    /// cores, no bar.
     pub fn new(model: ModelKind, size: u64, seed: u64) -> Self {
         BuildOptions {
             model,
+            profile: RiskProfile::default(),
             size,
             seed,
             grid: Grid::default(),
@@ -69,7 +74,14 @@ impl BuildOptions {
 
     /// The header this build writes.
     pub fn header(&self) -> Header {
-        Header::new(FileKind::Pool, self.model, self.grid, self.seed, 0)
+        Header::new(
+            FileKind::Pool,
+            self.model,
+            self.profile,
+            self.grid,
+            self.seed,
+            0,
+        )
     }
 }
 
@@ -151,7 +163,7 @@ fn open_for_append(path: &Path, want: &Header) -> Result<(File, u64, u64), Forma
 
 /// Builds (or resumes) the pool at `path` (module docs: the resume rule).
 pub fn build_pool(path: &Path, opts: &BuildOptions) -> Result<BuildReport, FormatError> {
-    with_model!(opts.model, |m| build_with(m, path, opts))
+    with_model!(opts.model, opts.profile, |m| build_with(m, path, opts))
 }
 
 fn build_with<D: Dynamics + Sync>(
@@ -269,13 +281,16 @@ impl ScenarioFile {
         })
     }
 
-    /// Opens a file and checks its kind and model.
+    /// Opens a file and checks its kind, model and risk profile (the profile always: a file is
+    /// never read under another profile than its own).
     pub fn open_expecting(
         path: &Path,
         kind: Option<FileKind>,
         model: Option<ModelKind>,
+        profile: RiskProfile,
     ) -> Result<Self, FormatError> {
         let f = Self::open(path)?;
+        f.header.expect_profile(profile)?;
         if let Some(k) = kind {
             if f.header.kind != k {
                 return Err(FormatError::WrongKind {

@@ -500,15 +500,16 @@ pub struct PoolSampler {
 }
 
 impl PoolSampler {
-    /// Opens `path` (a pool of `model`) and builds a sampler (warnings printed once).
+    /// Opens `path` (a pool of `model` under `profile`) and builds a sampler (warnings printed once).
     pub fn open(
         path: &Path,
         model: crate::model::ModelKind,
+        profile: veer_core::preset::RiskProfile,
         cr: &CrDistribution,
         ratio: &ObstacleRatio,
         seed: u64,
     ) -> Result<Self, SamplerError> {
-        let pool = ScenarioFile::open_expecting(path, None, Some(model))?;
+        let pool = ScenarioFile::open_expecting(path, None, Some(model), profile)?;
         let sampler = Sampler::new(PoolIndex::build(&pool)?, cr, ratio, seed)?;
         Ok(PoolSampler { pool, sampler })
     }

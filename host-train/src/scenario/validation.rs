@@ -30,6 +30,7 @@ use crate::with_model;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::path::Path;
+use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_core::scenario::Scenario;
 
@@ -151,18 +152,20 @@ pub const BATCH: u64 = 1 << 16;
 /// The stopping point depends only on the arguments, so the set is reproducible.
 pub fn generated(
     model: ModelKind,
+    profile: RiskProfile,
     grid: Grid,
     size: usize,
     seed: u64,
     oversample: f64,
     max: u64,
 ) -> Result<Vec<Record>, ValidationError> {
-    generated_counted(model, grid, size, seed, oversample, max).map(|(r, _)| r)
+    generated_counted(model, profile, grid, size, seed, oversample, max).map(|(r, _)| r)
 }
 
 /// [`generated`], also returning how many candidates were generated.
 pub fn generated_counted(
     model: ModelKind,
+    profile: RiskProfile,
     grid: Grid,
     size: usize,
     seed: u64,
@@ -175,7 +178,7 @@ pub fn generated_counted(
     let mut kept: Vec<Record> = Vec::new();
     let mut per_n = [0usize; 3];
     let mut next = 0u64;
-    with_model!(model, |m| {
+    with_model!(model, profile, |m| {
         let g = Generator::new(m, grid, seed);
         while next < max && (0..3).any(|i| per_n[i] < want[i]) {
             let end = max.min(next + BATCH);
@@ -203,19 +206,34 @@ pub fn generated_counted(
 }
 
 /// The header of a validation file.
-pub fn header(model: ModelKind, grid: Grid, seed: u64, count: usize) -> Header {
-    Header::new(FileKind::Validation, model, grid, seed, count as u64)
+pub fn header(
+    model: ModelKind,
+    profile: RiskProfile,
+    grid: Grid,
+    seed: u64,
+    count: usize,
+) -> Header {
+    Header::new(
+        FileKind::Validation,
+        model,
+        profile,
+        grid,
+        seed,
+        count as u64,
+    )
 }
 
 /// Writes a validation file (temp file + rename).
 pub fn write(
     path: &Path,
     model: ModelKind,
+    profile: RiskProfile,
     grid: Grid,
     seed: u64,
     records: &[Record],
 ) -> Result<(), FormatError> {
-    write_scenario_file(path, &header(model, grid, seed, records.len()), records)
+    let h = header(model, profile, grid, seed, records.len());
+    write_scenario_file(path, &h, records)
 }
 
 /// A loaded validation set.
@@ -227,9 +245,11 @@ pub struct ValidationSet {
 }
 
 impl ValidationSet {
-    /// Loads a validation file of `model` (kind, model, count and every scenario checked).
-    pub fn load(path: &Path, model: ModelKind) -> Result<Self, FormatError> {
-        let f = ScenarioFile::open_expecting(path, Some(FileKind::Validation), Some(model))?;
+    /// Loads a validation file of `model` made under `profile` (kind, model, profile, count and
+    /// every scenario checked).
+    pub fn load(path: &Path, model: ModelKind, profile: RiskProfile) -> Result<Self, FormatError> {
+        let kind = Some(FileKind::Validation);
+        let f = ScenarioFile::open_expecting(path, kind, Some(model), profile)?;
         let records = f.read_all()?;
         let scenarios = records
             .iter()
