@@ -11,9 +11,9 @@
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
-use crate::preset::Preset;
 use crate::observation::Observation;
 use crate::obstacle::Obstacle;
+use crate::preset::Preset;
 use crate::state::{Action, State};
 use heapless::Vec;
 

@@ -42,6 +42,8 @@ pub enum LinesError {
     /// The scenario file is not a point-mass file with 60-byte records, or the actor is not a
     /// point-mass actor.
     NotPointMass,
+    /// The scenario file's header names no known risk profile.
+    UnknownProfile(u8),
     /// The file holds fewer records than asked for.
     TooFewRecords {
         /// Records asked for.
@@ -79,6 +81,7 @@ impl fmt::Display for LinesError {
                 f,
                 "the cross-check needs a point-mass scenario file and actor"
             ),
+            LinesError::UnknownProfile(b) => write!(f, "unknown risk profile byte {b} in header"),
             LinesError::TooFewRecords { wanted } => {
                 write!(f, "the scenario file holds fewer than {wanted} records")
             }
@@ -152,13 +155,21 @@ pub fn point_mass_file(file: &[u8]) -> Result<RawHeader, LinesError> {
     Ok(h)
 }
 
-/// The point-mass controller for the actor file `actor`.
-pub fn controller(actor: &[u8]) -> Result<Controller<AnyActor<'_>, PointMass>, LinesError> {
+/// The point-mass controller for the actor file `actor`, its plant under the risk profile of the
+/// scenario file `header` (the episodes' collision distance).
+pub fn controller<'a>(
+    actor: &'a [u8],
+    header: &RawHeader,
+) -> Result<Controller<AnyActor<'a>, PointMass>, LinesError> {
     let policy = AnyActor::from_bytes(actor).map_err(LinesError::Actor)?;
     if policy.model() != "point-mass" {
         return Err(LinesError::NotPointMass);
     }
-    Controller::new(policy, PointMass::default()).map_err(LinesError::Actor)
+    let mut model = PointMass::default();
+    model.preset.profile = header
+        .risk_profile()
+        .ok_or(LinesError::UnknownProfile(header.profile))?;
+    Controller::new(policy, model).map_err(LinesError::Actor)
 }
 
 /// Runs the first `n` scenarios of `file` under the actor `actor` with each of [`noises`] and
@@ -172,7 +183,7 @@ pub fn write_lines<W: fmt::Write>(
     mut line: impl FnMut(&mut W),
 ) -> Result<(), LinesError> {
     let header = point_mass_file(file)?;
-    let controller = controller(actor)?;
+    let controller = controller(actor, &header)?;
     let sensors = noises(controller.model().preset()).map_err(LinesError::Noise)?;
     writeln!(out, "# veer closedloop n={n} seed={SEED}")?;
     line(out);

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use veer_core::preset::RiskProfile;
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
 use veer_sim::maneuver::{self, Inputs, Mode, ModelKind, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
-use veer_core::preset::RiskProfile;
 
 /// veer's simulator: the closed loop of a trained actor with sensor noise, noise sweeps, and
 /// open-loop maneuvers. Without a subcommand: the shipped point-mass actor on the shipped
@@ -47,12 +47,17 @@ struct FirmwareLinesArgs {
 /// The actor and scenarios of `run` and `sweep`.
 #[derive(Args, Debug)]
 struct Files {
+    /// The shipped actor and validation set of this model, where --actor / --scenarios are not
+    /// given: point-mass (embedded in the binary), or robot and kvlcc2 (data/MODEL.actor.q8 and
+    /// data/MODEL.val of the source checkout this binary was built from).
+    #[arg(long, value_enum, default_value = "point-mass")]
+    model: veer_train::model::ModelKind,
     /// Actor file: VEERACTR (f32) or VEERQACT (int8), told apart by the magic bytes
-    /// [default: the embedded data/point-mass.actor.q8].
+    /// [default: the shipped actor of --model].
     #[arg(long, value_name = "FILE")]
     actor: Option<PathBuf>,
     /// Scenario file: a VEERSCEN validation set or pool, or JSON Lines
-    /// [default: the embedded data/point-mass.val].
+    /// [default: the shipped validation set of --model].
     #[arg(long, value_name = "FILE")]
     scenarios: Option<PathBuf>,
     /// Only the first N scenarios.
@@ -375,21 +380,31 @@ fn default_cmd() -> Result<(), SimError> {
     Ok(())
 }
 
+/// `data/NAME` of the source checkout this binary was built from.
+fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data")
+        .join(name)
+}
+
 fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
-    let actor = match &i.actor {
-        Some(p) => ActorFile::read(p)?,
-        None => ActorFile::embedded()?,
+    use veer_train::model::ModelKind as Model;
+    let actor = match (&i.actor, i.model) {
+        (Some(p), _) => ActorFile::read(p)?,
+        (None, Model::PointMass) => ActorFile::embedded()?,
+        (None, m) => ActorFile::read(&shipped(&format!("{m}.actor.q8")))?,
     };
-    let mut set = match &i.scenarios {
-        Some(p) => ScenarioSet::read(p, i.profile)?,
-        None if i.profile == RiskProfile::default() => ScenarioSet::embedded()?,
-        None => {
-            return Err(SimError::Usage(format!(
-                "the embedded validation set is made under `{}`: --profile {} needs --scenarios",
-                RiskProfile::default().name(),
-                i.profile.name()
-            )))
-        }
+    if i.scenarios.is_none() && i.profile != RiskProfile::default() {
+        return Err(SimError::Usage(format!(
+            "the shipped validation sets are made under `{}`: --profile {} needs --scenarios",
+            RiskProfile::default().name(),
+            i.profile.name()
+        )));
+    }
+    let mut set = match (&i.scenarios, i.model) {
+        (Some(p), _) => ScenarioSet::read(p, i.profile)?,
+        (None, Model::PointMass) => ScenarioSet::embedded()?,
+        (None, m) => ScenarioSet::read(&shipped(&format!("{m}.val")), i.profile)?,
     };
     if let Some(n) = i.limit {
         if n == 0 {

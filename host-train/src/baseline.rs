@@ -274,7 +274,9 @@ pub fn box_stats(
     samples: u64,
     seed: u64,
 ) -> Result<BoxStats, BoxError> {
-    with_model!(model, profile, |m| stats_with(m, rules, grid, samples, seed))
+    with_model!(model, profile, |m| stats_with(
+        m, rules, grid, samples, seed
+    ))
 }
 
 fn stats_with<D: Dynamics + Sync>(
@@ -308,7 +310,16 @@ mod tests {
 
     #[test]
     fn situations_are_seeded_inside_the_box_and_overlap_free() {
-        let pm = PointMass::default();
+        for profile in RiskProfile::ALL {
+            situations_under(profile);
+        }
+    }
+
+    fn situations_under(profile: RiskProfile) {
+        let mut pm = PointMass::default();
+        pm.preset.profile = profile;
+        // Nothing within the profile's collision distance: 3 m (authors), 6 m (paper-text).
+        let clear = pm.preset.collision_distance();
         let rules = BoxRules::default();
         let s = BoxSampler::new(pm.preset, rules, 3);
         for i in 0..500 {
@@ -320,10 +331,10 @@ mod tests {
             assert_eq!(a.obstacles.len(), 5);
             for (j, o) in a.obstacles.iter().enumerate() {
                 assert!(o.x.abs() <= 17.5 && o.y.abs() <= 17.5);
-                assert!(o.x.hypot(o.y) >= 6.0);
+                assert!(o.x.hypot(o.y) >= clear);
                 assert!(pm.preset.obstacle_speed.contains(o.speed));
                 for p in &a.obstacles[..j] {
-                    assert!((o.x - p.x).hypot(o.y - p.y) >= 6.0);
+                    assert!((o.x - p.x).hypot(o.y - p.y) >= clear);
                 }
             }
         }
@@ -342,14 +353,31 @@ mod tests {
     #[test]
     fn stats_count_every_situation_independently_of_threads() {
         let rules = BoxRules::default();
-        let a = box_stats(ModelKind::PointMass, RiskProfile::Authors, rules, Grid::default(), 300, 1).unwrap();
+        let a = box_stats(
+            ModelKind::PointMass,
+            RiskProfile::Authors,
+            rules,
+            Grid::default(),
+            300,
+            1,
+        )
+        .unwrap();
         assert_eq!(a.total(), 300);
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
         let b = one
-            .install(|| box_stats(ModelKind::PointMass, RiskProfile::Authors, rules, Grid::default(), 300, 1))
+            .install(|| {
+                box_stats(
+                    ModelKind::PointMass,
+                    RiskProfile::Authors,
+                    rules,
+                    Grid::default(),
+                    300,
+                    1,
+                )
+            })
             .unwrap();
         assert_eq!(a, b);
         // CR = 0 has no threatening obstacle; CR > 0 has at least one.

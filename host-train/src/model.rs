@@ -75,9 +75,8 @@ impl std::str::FromStr for ModelKind {
 
 /// Parses a risk profile name for clap (`--profile authors|paper-text`).
 pub fn parse_profile(s: &str) -> Result<RiskProfile, String> {
-    RiskProfile::from_name(s).ok_or_else(|| {
-        format!("unknown risk profile `{s}` (expected one of: authors, paper-text)")
-    })
+    RiskProfile::from_name(s)
+        .ok_or_else(|| format!("unknown risk profile `{s}` (expected one of: authors, paper-text)"))
 }
 
 /// serde for a [`RiskProfile`] by its name (`#[serde(with = "veer_train::model::profile_name")]`).
@@ -115,7 +114,9 @@ pub mod profile_name {
 #[macro_export]
 macro_rules! with_model {
     ($kind:expr, |$m:ident| $body:expr) => {
-        $crate::with_model!($kind, ::veer_core::preset::RiskProfile::default(), |$m| $body)
+        $crate::with_model!($kind, ::veer_core::preset::RiskProfile::default(), |$m| {
+            $body
+        })
     };
     ($kind:expr, $profile:expr, |$m:ident| $body:expr) => {{
         let profile: ::veer_core::preset::RiskProfile = $profile;

@@ -5,15 +5,16 @@
 //! arithmetic):
 //! 1. **Calibration.** The f32 actor drives every scenario of a calibration file to its end; every
 //!    observation it sees is kept ([`collect_observations`]).
-//! 2. **Input scales**, one per feature: sᵢ = max |xᵢ| / 32767 over the calibration
-//!    observations (a feature that is always 0 gets the observation bound 10/32767). They are folded into the
+//! 2. **Input scales**, one per feature: sᵢ = min(2·max |xᵢ|, 10) / 32767 over the calibration
+//!    observations (headroom 2, [`HEADROOM`]; a feature that is always 0 gets the observation
+//!    bound 10/32767). They are folded into the
 //!    first layer: W′_ji = W_ji·sᵢ, so the first layer sees one integer vector of codes.
 //! 3. **Weights**, symmetric per output channel: s_w,j = max_i |W′_ji| / 127,
 //!    q_ji = round(W′_ji / s_w,j) in [−127, 127].
 //! 4. **Hidden activations**, per unit: the f32 forward pass (in f64) over the calibration
 //!    observations gives the largest ReLU output m_l,j of unit j of layer l;
-//!    s_l,j = m_l,j / 65534 with zero point −32767, so the 65535 codes span [0, m_l,j] and the
-//!    clamp at −32767 is the ReLU.
+//!    s_l,j = 2·m_l,j / 65534 with zero point −32767, so the 65535 codes span [0, 2·m_l,j]
+//!    (headroom for episodes beyond the calibration's) and the clamp at −32767 is the ReLU.
 //!    Like the input scales, these are folded into the next layer's weights (W′_kj = W_kj·s_l,j),
 //!    so every unit gets the resolution of its own range (one scale per layer lost 0.02 of mean
 //!    action accuracy on the shipped actor; see docs/quantization.md).
@@ -196,13 +197,14 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
             ms.fill(all);
         }
     }
+    let bound = f64::from(FEATURE_BOUND);
     let input_scales: Vec<f64> = in_max
         .iter()
         .map(|&m| {
             if m > 0.0 {
-                m / f64::from(ACT_MAX)
+                (HEADROOM * m).min(bound) / f64::from(ACT_MAX)
             } else {
-                f64::from(FEATURE_BOUND) / f64::from(ACT_MAX)
+                bound / f64::from(ACT_MAX)
             }
         })
         .collect();
@@ -216,7 +218,7 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
             ms.iter()
                 .map(|&m| {
                     if m > 0.0 {
-                        m / (2.0 * f64::from(ACT_MAX))
+                        HEADROOM * m / (2.0 * f64::from(ACT_MAX))
                     } else {
                         0.0
                     }
@@ -403,6 +405,12 @@ pub fn on_int8_grid(actor: &ActorParams) -> bool {
 
 /// Observations GPTQ and the bias correction use (evenly spaced through the calibration set).
 const GPTQ_SAMPLES: usize = 20_000;
+
+/// Every calibrated range is widened by this factor (inputs up to the observation bound). With
+/// int16 activations it costs one bit of fifteen, and it keeps values beyond the calibration's
+/// largest, which other episodes do reach, from clipping: without it a fresh actor calibrated on
+/// 600 validation episodes missed by 0.097 on 600 others (`tests/quantize.rs`).
+const HEADROOM: f64 = 2.0;
 
 /// GPTQ (Frantar et al. 2023, without blocking): rounds the rows × cols matrix `w` to integers
 /// at the fixed per-row scales column by column, and after each column moves the rounding error

@@ -31,9 +31,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use veer_core::baseline::{BoxEpisode, BoxRules};
-use veer_core::preset::RiskProfile;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::Episode;
+use veer_core::preset::RiskProfile;
 use veer_core::state::Action;
 
 /// Which training environment.

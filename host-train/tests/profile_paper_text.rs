@@ -29,7 +29,11 @@ fn paper_text() -> PointMass {
 #[test]
 fn a_version_1_file_reads_as_paper_text_only() {
     let bytes = std::fs::read(fixture()).unwrap();
-    assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 1, "format version 1");
+    assert_eq!(
+        u16::from_le_bytes([bytes[8], bytes[9]]),
+        1,
+        "format version 1"
+    );
     let kind = Some(FileKind::Validation);
     let model = Some(ModelKind::PointMass);
     let f = ScenarioFile::open_expecting(fixture(), kind, model, RiskProfile::PaperText).unwrap();
@@ -51,7 +55,8 @@ fn paper_text_reproduces_the_old_cr_of_every_record() {
             collision_risk(&pt, &s, &Grid::default()).hits,
             u32::from(r.hits)
         );
-        differ += usize::from(collision_risk(&authors, &s, &Grid::default()).hits != u32::from(r.hits));
+        differ +=
+            usize::from(collision_risk(&authors, &s, &Grid::default()).hits != u32::from(r.hits));
     }
     // The authors' rule gives other counts for nearly all of them.
     assert!(differ > 1800, "{differ} of 2000 differ under authors");
@@ -61,7 +66,14 @@ fn paper_text_reproduces_the_old_cr_of_every_record() {
 fn paper_text_generator_reproduces_old_pool_records() {
     // (index in the seed-1 pool, index in the fixture), found by matching the records of a
     // regenerated pool against the fixture.
-    let pairs = [(795, 1293), (959, 1918), (1543, 396), (1694, 707), (3944, 1232), (4528, 1934)];
+    let pairs = [
+        (795, 1293),
+        (959, 1918),
+        (1543, 396),
+        (1694, 707),
+        (3944, 1232),
+        (4528, 1934),
+    ];
     let f = ScenarioFile::open(fixture()).unwrap();
     let g = Generator::new(paper_text(), Grid::default(), 1);
     for (pool_index, set_index) in pairs {

@@ -48,7 +48,7 @@ fn positions_are_shifted_back_one_step_and_cr_recomputed() {
     assert!((o.x - 899.9).abs() < 1e-3 && (o.y - 899.9).abs() < 1e-3);
     assert!((o.speed - 2f32.sqrt()).abs() < 1e-6);
     assert_eq!(imp.stored_hits, vec![61, 0]); // round(0.5 · 121), 0
-    // The recomputed CR is stored: that of the scenario built by hand at t = 0.
+                                              // The recomputed CR is stored: that of the scenario built by hand at t = 0.
     let by_hand = veer_core::scenario::Scenario::new(
         veer_core::state::State::new(0.0, 0.0, 0.0, 1.5, 0.0, 0.0),
         &[veer_core::obstacle::Obstacle::new(30.15, 0.0, std::f32::consts::PI, 1.5).unwrap()],
@@ -95,7 +95,11 @@ fn generated_scenarios_round_trip_through_the_layout() {
     )
     .unwrap();
     assert!(paper.agreement.exact < 100, "{:?}", paper.agreement);
-    assert!(paper.agreement.mean_difference > 5.0, "{:?}", paper.agreement);
+    assert!(
+        paper.agreement.mean_difference > 5.0,
+        "{:?}",
+        paper.agreement
+    );
 }
 
 #[test]
@@ -115,7 +119,10 @@ fn bad_directories_are_typed_errors() {
         ["1.5\n1.2\n", "0\n", "1\n", "1\n", "1\n", "1\n", "0.1\n"],
     );
     let e = import(dir.path()).unwrap_err();
-    assert!(matches!(e, AuthorsError::LineCount { file: "R0", .. }), "{e}");
+    assert!(
+        matches!(e, AuthorsError::LineCount { file: "R0", .. }),
+        "{e}"
+    );
     write_files(
         dir.path(),
         ["1.5\n", "0\n", "1,2\n", "1\n", "1\n", "1\n", "0.1\n"],
@@ -130,7 +137,15 @@ fn bad_directories_are_typed_errors() {
     assert!(matches!(e, AuthorsError::Line { line: 1, .. }), "{e}");
     write_files(
         dir.path(),
-        ["1\n", "0\n", "1,2,3,4\n", "1,2,3,4\n", "1,1,1,1\n", "1,1,1,1\n", "0.1\n"],
+        [
+            "1\n",
+            "0\n",
+            "1,2,3,4\n",
+            "1,2,3,4\n",
+            "1,1,1,1\n",
+            "1,1,1,1\n",
+            "0.1\n",
+        ],
     );
     let e = import(dir.path()).unwrap_err();
     assert!(e.to_string().contains("obstacles"), "{e}");

@@ -1,7 +1,7 @@
 //! JSONL interchange: a lossless round trip, line-numbered errors, CR recomputed on import.
 
-use veer_core::risk::Grid;
 use veer_core::preset::RiskProfile;
+use veer_core::risk::Grid;
 use veer_train::model::ModelKind;
 use veer_train::scenario::jsonl::{self, JsonlError};
 use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
@@ -28,7 +28,13 @@ fn export_import_round_trip_is_lossless() {
     ] {
         assert!(first.get(key).is_some(), "{key}");
     }
-    let imp = jsonl::import(&j, Grid::default(), Some(ModelKind::PointMass), RiskProfile::Authors).unwrap();
+    let imp = jsonl::import(
+        &j,
+        Grid::default(),
+        Some(ModelKind::PointMass),
+        RiskProfile::Authors,
+    )
+    .unwrap();
     assert!(imp.warnings.is_empty(), "{:?}", imp.warnings);
     assert_eq!(imp.records, pool.read_all().unwrap());
 }

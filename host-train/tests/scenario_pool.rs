@@ -167,10 +167,10 @@ fn reader_rejects_bad_files_with_typed_errors() {
     bad[..8].copy_from_slice(b"VEERXXXX");
     assert!(matches!(write(&bad), Err(FormatError::BadMagic { .. })));
     let mut bad = good.clone();
-    bad[8] = 2;
+    bad[8] = 9;
     assert!(matches!(
         write(&bad),
-        Err(FormatError::UnsupportedVersion { found: 2 })
+        Err(FormatError::UnsupportedVersion { found: 9 })
     ));
     let mut bad = good.clone();
     bad[30] ^= 0xff;

@@ -60,7 +60,14 @@ fn sampler_matches_its_target_and_rejects_a_wrong_one() {
         .flat_map(|&cr| ["1/2/4", "1/1/1", "4/2/1"].map(|r| (cr, r)))
         .collect();
     cases.extend(
-        ["bin0-0.2", "bin0.2-0.4", "bin0.4-0.6", "bin0.6-0.8", "bin0.8-1"].map(|b| (b, "1/1/1")),
+        [
+            "bin0-0.2",
+            "bin0.2-0.4",
+            "bin0.4-0.6",
+            "bin0.6-0.8",
+            "bin0.8-1",
+        ]
+        .map(|b| (b, "1/1/1")),
     );
     assert_eq!(cases.len(), 7 * 3 + 5);
     for (k, (cr, ratio)) in cases.iter().enumerate() {

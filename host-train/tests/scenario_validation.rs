@@ -16,7 +16,8 @@ fn generated_set_is_balanced_valid_and_reproducible() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.val"), dir.path().join("b.val"));
     let grid = Grid::default();
-    let make = || validation::generated(ModelKind::Robot, AUTHORS, grid, 300, 4, 1.5, 2_000_000).unwrap();
+    let make =
+        || validation::generated(ModelKind::Robot, AUTHORS, grid, 300, 4, 1.5, 2_000_000).unwrap();
     let records = make();
     validation::write(&a, ModelKind::Robot, AUTHORS, grid, 4, &records).unwrap();
     validation::write(&b, ModelKind::Robot, AUTHORS, grid, 4, &make()).unwrap();

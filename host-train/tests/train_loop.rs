@@ -21,7 +21,15 @@ fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let val = dir.join("pm.val");
     let records = validation::from_pool(&file, 30, 4).unwrap();
     let profile = RiskProfile::default();
-    validation::write(&val, ModelKind::PointMass, profile, Grid::default(), 4, &records).unwrap();
+    validation::write(
+        &val,
+        ModelKind::PointMass,
+        profile,
+        Grid::default(),
+        4,
+        &records,
+    )
+    .unwrap();
     (pool, val)
 }
 

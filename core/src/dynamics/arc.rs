@@ -69,10 +69,7 @@ impl<const L: usize> Lanes<L> {
 /// Runs `L` arcs from `start` (sway `v` held) for `steps` steps of `dt`, with the contract of
 /// [`super::Dynamics::rollout_lanes`].
 #[inline(always)]
-pub(crate) fn rollout<
-    const L: usize,
-    F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
->(
+pub(crate) fn rollout<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
     start: &State,
     v: f32,
     arcs: &[Arc; L],

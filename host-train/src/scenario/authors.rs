@@ -26,7 +26,9 @@ use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_core::state::State;
 
 /// The seven files, in the order they are read.
-pub const FILES: [&str; 7] = ["U0", "R0", "OBST_X0", "OBST_Y0", "OBST_VX0", "OBST_VY0", "CR"];
+pub const FILES: [&str; 7] = [
+    "U0", "R0", "OBST_X0", "OBST_Y0", "OBST_VX0", "OBST_VY0", "CR",
+];
 
 /// What can be wrong with an authors-layout directory.
 #[derive(Debug, thiserror::Error)]
@@ -173,7 +175,11 @@ pub fn import(
         let one = |c: usize| -> Result<f32, AuthorsError> {
             match columns[c][i].as_slice() {
                 [v] => Ok(*v),
-                v => Err(bad(FILES[c], line, format!("{} values, expected one", v.len()))),
+                v => Err(bad(
+                    FILES[c],
+                    line,
+                    format!("{} values, expected one", v.len()),
+                )),
             }
         };
         let (u0, r0, cr) = (one(0)?, one(1)?, one(6)?);

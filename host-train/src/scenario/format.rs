@@ -448,13 +448,19 @@ mod tests {
         assert_eq!((b[11], pb[11]), (1, 0));
         assert_eq!(Header::from_bytes(&pb).unwrap(), paper);
         assert_eq!(paper.generator, 1);
-        assert_eq!(h.first_difference(&paper).map(|d| d.0), Some("risk profile"));
+        assert_eq!(
+            h.first_difference(&paper).map(|d| d.0),
+            Some("risk profile")
+        );
         // A format-1 file (byte 11 reserved as 0) reads as paper-text.
         let mut v1 = pb;
         v1[8] = 1;
         let crc = crc32fast::hash(&v1[..92]);
         v1[92..].copy_from_slice(&crc.to_le_bytes());
-        assert_eq!(Header::from_bytes(&v1).unwrap().profile, RiskProfile::PaperText);
+        assert_eq!(
+            Header::from_bytes(&v1).unwrap().profile,
+            RiskProfile::PaperText
+        );
         // An unknown profile byte is refused.
         let mut bad = pb;
         bad[11] = 7;

@@ -288,7 +288,10 @@ mod tests {
                 let (dx, dy) = (pl.aim.0 - pl.pose.0, pl.aim.1 - pl.pose.1);
                 assert!((dx.hypot(dy) - 3.0).abs() < 1e-4);
                 assert!((dy.atan2(dx) - pl.pose.2).sin().abs() < 1e-4);
-                assert!(dx * pl.pose.2.cos() + dy * pl.pose.2.sin() > 0.0, "ahead, not behind");
+                assert!(
+                    dx * pl.pose.2.cos() + dy * pl.pose.2.sin() > 0.0,
+                    "ahead, not behind"
+                );
                 let at = pl.obstacle.advanced(10.0);
                 assert!((at.x - pl.aim.0).hypot(at.y - pl.aim.1) < 1e-3);
                 // Velocity components in U(−2, 2)², actions in U(−2, 2)².
@@ -301,7 +304,10 @@ mod tests {
             }
             zero += u32::from(r.hits == 0);
             let s = r.scenario().unwrap();
-            assert_eq!(collision_risk(&pm, &s, &Grid::default()).hits, u32::from(r.hits));
+            assert_eq!(
+                collision_risk(&pm, &s, &Grid::default()).hits,
+                u32::from(r.hits)
+            );
         }
         // Speeds beyond 2 m/s (corners of the square) and actions beyond the grid's ±1 occur.
         assert!(vmax > 2.2 && amax > 1.8, "{vmax} {amax}");

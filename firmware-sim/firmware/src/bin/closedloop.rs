@@ -56,8 +56,8 @@ fn main() -> ! {
     }
 
     // Scenario 0, noiseless: instructions per control step, by part.
-    let controller = lines::controller(&ACTOR_Q8.0).unwrap_or_else(|_| out::exit(4));
     let header = lines::point_mass_file(VALIDATION).unwrap_or_else(|_| out::exit(5));
+    let controller = lines::controller(&ACTOR_Q8.0, &header).unwrap_or_else(|_| out::exit(4));
     let scenario = lines::record(VALIDATION, &header, 0)
         .ok()
         .and_then(|r| r.scenario().ok())
