@@ -7,7 +7,8 @@
 //! holds only a = 0). Each action is rolled out with the agent's own dynamics and step Δt; the
 //! collision test ([`Preset::collides`](crate::preset::Preset::collides), the episode's own) runs
 //! after every step against the obstacles' exact linear positions at that time. CR therefore
-//! takes the values k / (N_u N_r). The model preset's [`RiskProfile`](crate::preset::RiskProfile) sets the rest (SPEC §4):
+//! takes the values k / (N_u N_r). The model preset's
+//! [`RiskProfile`](crate::preset::RiskProfile) sets the rest (SPEC §4):
 //! - `authors` (default): collision distance R_coll; a roll-out ends once every obstacle's
 //!   distance grew during a step (all receding: the episode's "passed" rule), once
 //!   |ψ − ψ₀| > π, or after round(3·t_lim/Δt) steps; a hit in the step that ends it counts.
@@ -197,9 +198,10 @@ impl Hits for u16 {
 }
 
 /// Rolls out up to `L` actions together and returns what each lane met; a lane is finished when
-/// [`Hits::done`] or, under a profile that [`stops_when_clear`](crate::preset::RiskProfile::stops_when_clear),
-/// once every obstacle recedes or its heading has turned by more than π; all stop when every lane
-/// is finished or at [`Preset::risk_steps`](crate::preset::Preset::risk_steps).
+/// [`Hits::done`] or, under a profile that
+/// [`stops_when_clear`](crate::preset::RiskProfile::stops_when_clear), once every obstacle
+/// recedes or its heading has turned by more than π; all stop when every lane is finished or at
+/// [`Preset::risk_steps`](crate::preset::Preset::risk_steps).
 fn roll<D: Dynamics, const L: usize, H: Hits>(
     model: &D,
     enc: &Encounter,

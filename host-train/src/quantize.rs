@@ -5,15 +5,15 @@
 //! arithmetic):
 //! 1. **Calibration.** The f32 actor drives every scenario of a calibration file to its end; every
 //!    observation it sees is kept ([`collect_observations`]).
-//! 2. **Input scales**, one per feature: sᵢ = min(2·max |xᵢ|, 10) / 32767 over the calibration
-//!    observations (headroom 2, [`HEADROOM`]; a feature that is always 0 gets the observation
+//! 2. **Input scales**, one per feature: sᵢ = min(1.5·max |xᵢ|, 10) / 32767 over the calibration
+//!    observations (headroom 1.5, [`HEADROOM`]; a feature that is always 0 gets the observation
 //!    bound 10/32767). They are folded into the
 //!    first layer: W′_ji = W_ji·sᵢ, so the first layer sees one integer vector of codes.
 //! 3. **Weights**, symmetric per output channel: s_w,j = max_i |W′_ji| / 127,
 //!    q_ji = round(W′_ji / s_w,j) in [−127, 127].
 //! 4. **Hidden activations**, per unit: the f32 forward pass (in f64) over the calibration
 //!    observations gives the largest ReLU output m_l,j of unit j of layer l;
-//!    s_l,j = 2·m_l,j / 65534 with zero point −32767, so the 65535 codes span [0, 2·m_l,j]
+//!    s_l,j = 1.5·m_l,j / 65534 with zero point −32767, so the 65535 codes span [0, 1.5·m_l,j]
 //!    (headroom for episodes beyond the calibration's) and the clamp at −32767 is the ReLU.
 //!    Like the input scales, these are folded into the next layer's weights (W′_kj = W_kj·s_l,j),
 //!    so every unit gets the resolution of its own range (one scale per layer lost 0.02 of mean
@@ -407,10 +407,11 @@ pub fn on_int8_grid(actor: &ActorParams) -> bool {
 const GPTQ_SAMPLES: usize = 20_000;
 
 /// Every calibrated range is widened by this factor (inputs up to the observation bound). With
-/// int16 activations it costs one bit of fifteen, and it keeps values beyond the calibration's
-/// largest, which other episodes do reach, from clipping: without it a fresh actor calibrated on
-/// 600 validation episodes missed by 0.097 on 600 others (`tests/quantize.rs`).
-const HEADROOM: f64 = 2.0;
+/// int16 activations it costs 0.6 bit of fifteen, and it keeps values beyond the calibration's
+/// largest, which other episodes do reach, from clipping: a fresh actor calibrated on 600
+/// validation episodes missed by up to 0.097 on 600 others without it, 0.032 with 1.25, 0.0062
+/// with 1.5 (`tests/quantize.rs`).
+const HEADROOM: f64 = 1.5;
 
 /// GPTQ (Frantar et al. 2023, without blocking): rounds the rows × cols matrix `w` to integers
 /// at the fixed per-row scales column by column, and after each column moves the rounding error

@@ -1,8 +1,8 @@
-//! Post-training quantization: the shipped int8 actor against its f32 parent, and the quantizer
-//! on a well-conditioned actor against the accuracy targets.
+//! Post-training quantization: the shipped int8 actors (point mass, robot, ship) against their f32
+//! parents, and the quantizer on a well-conditioned actor against the accuracy targets.
 
 use std::path::Path;
-use veer_core::dynamics::PointMass;
+use veer_core::dynamics::{Bicycle, Dynamics, Kvlcc2, PointMass};
 use veer_core::policy::actor::Actor;
 use veer_core::policy::quantized::QuantizedActor;
 use veer_train::eval::evaluate;
@@ -26,30 +26,39 @@ fn f32_policy(bytes: &[u8]) -> impl Fn(&[f32]) -> [f32; 2] + Sync + '_ {
 }
 
 #[test]
-fn shipped_int8_actor_is_the_quantization_of_the_shipped_f32_actor_and_keeps_its_success() {
-    let f32_bytes = std::fs::read(data("point-mass.actor.veer")).unwrap();
-    let q8_shipped = std::fs::read(data("point-mass.actor.q8")).unwrap();
-    let file = ScenarioFile::open(&data("point-mass.val")).unwrap();
+fn shipped_int8_actors_are_the_quantization_of_the_shipped_f32_actors_and_keep_their_success() {
+    shipped(PointMass::default());
+    shipped(Bicycle::default());
+    shipped(Kvlcc2::default());
+}
+
+/// data/MODEL.actor.q8 against data/MODEL.actor.veer, calibrated on data/MODEL.val.
+fn shipped<D: Dynamics + Clone + Sync>(model: D) {
+    let name = model.preset().name;
+    let f32_bytes = std::fs::read(data(&format!("{name}.actor.veer"))).unwrap();
+    let q8_shipped = std::fs::read(data(&format!("{name}.actor.q8"))).unwrap();
+    let file = ScenarioFile::open(&data(&format!("{name}.val"))).unwrap();
     let records = file.read_all().unwrap();
     let policy = f32_policy(&f32_bytes);
-    let obs = collect_observations(&PointMass::default(), &records, 20, &policy).unwrap();
-    assert!(obs.len() >= 10_000, "{} observations", obs.len());
+    let n_in = veer_core::observation::Observation::len_for(model.preset());
+    let obs = collect_observations(&model, &records, n_in, &policy).unwrap();
+    assert!(obs.len() >= 10_000, "{name}: {} observations", obs.len());
 
     // Deterministic: today's quantizer reproduces the committed file byte for byte.
     let actor = ActorParams::from_weights_file(&f32_bytes).unwrap();
     let q8 = quantize(&actor, &obs).unwrap();
     assert!(
         q8 == q8_shipped,
-        "data/point-mass.actor.q8 is stale: rerun veer-train quantize"
+        "data/{name}.actor.q8 is stale: rerun veer-train quantize"
     );
 
     // The shipped actor ends its training quantization-aware (data/README.md), so its weights
     // are on the int8 grid and only the int16 activations round: the targets hold.
     assert!(veer_train::quantize::on_int8_grid(&actor));
     let acc = accuracy(&f32_bytes, &q8, &obs).unwrap();
-    eprintln!("shipped actor: {acc:?}");
-    assert!(acc.max_abs <= 0.02, "max {}", acc.max_abs);
-    assert!(acc.mean_abs <= 0.005, "mean {}", acc.mean_abs);
+    eprintln!("shipped {name} actor: {acc:?}");
+    assert!(acc.max_abs <= 0.02, "{name}: max {}", acc.max_abs);
+    assert!(acc.mean_abs <= 0.005, "{name}: mean {}", acc.mean_abs);
 
     // Validation success within 1 percentage point of the parent.
     let q = QuantizedActor::from_bytes(&q8).unwrap();
@@ -59,11 +68,11 @@ fn shipped_int8_actor_is_the_quantization_of_the_shipped_f32_actor_and_keeps_its
         y
     };
     let cells = file.header().cells();
-    let s32 = evaluate(&PointMass::default(), &records, cells, &policy).unwrap();
-    let s8 = evaluate(&PointMass::default(), &records, cells, &int8).unwrap();
+    let s32 = evaluate(&model, &records, cells, &policy).unwrap();
+    let s8 = evaluate(&model, &records, cells, &int8).unwrap();
     let (a, b) = (s32.overall.ratio(), s8.overall.ratio());
-    eprintln!("validation success: f32 {a}, int8 {b}");
-    assert!((a - b).abs() <= 0.01, "f32 {a} vs int8 {b}");
+    eprintln!("{name} validation success: f32 {a}, int8 {b}");
+    assert!((a - b).abs() <= 0.01, "{name}: f32 {a} vs int8 {b}");
 }
 
 /// A freshly initialised actor (PyTorch-style uniform ±1/√fan_in weights) is well conditioned:

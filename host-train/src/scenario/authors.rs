@@ -170,10 +170,12 @@ pub fn import(
     let preset = model.preset();
     let mut scenarios = Vec::with_capacity(n);
     let mut stored_hits = Vec::with_capacity(n);
-    for i in 0..n {
+    // Scenario i is line i of every file: the columns transposed into rows.
+    let rows = (0..n).map(|i| columns.iter().map(|c| c[i].as_slice()).collect::<Vec<_>>());
+    for (i, row) in rows.enumerate() {
         let line = i + 1;
         let one = |c: usize| -> Result<f32, AuthorsError> {
-            match columns[c][i].as_slice() {
+            match row[c] {
                 [v] => Ok(*v),
                 v => Err(bad(
                     FILES[c],
@@ -183,7 +185,7 @@ pub fn import(
             }
         };
         let (u0, r0, cr) = (one(0)?, one(1)?, one(6)?);
-        let [x, y, vx, vy] = [2, 3, 4, 5].map(|c| columns[c][i].as_slice());
+        let [x, y, vx, vy] = [row[2], row[3], row[4], row[5]];
         if y.len() != x.len() || vx.len() != x.len() || vy.len() != x.len() {
             return Err(bad(
                 "OBST_X0",
