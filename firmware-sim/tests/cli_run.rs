@@ -266,3 +266,49 @@ fn run_writes_its_outputs() {
     assert_eq!(csv.lines().count(), 5, "{csv}");
     only(&sweep_dir, &["noise-sweep.csv", "noise-sweep.png"]);
 }
+
+#[test]
+fn run_picks_the_shipped_data_of_a_model_and_checks_profiles() {
+    // --model robot / kvlcc2: the shipped actor on the shipped validation set of that model.
+    for (model, scenarios) in [("robot", 2000), ("kvlcc2", 600)] {
+        let out = veer_sim(&["run", "--model", model]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{model}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(text.contains(&format!("data/{model}.actor.q8")), "{text}");
+        assert!(text.contains(&format!("{scenarios} scenarios")), "{text}");
+        assert!(text.contains("success ratio"), "{text}");
+    }
+    // A file made under another profile is refused, naming the flag that reads it.
+    fails(
+        &veer_sim(&["run", "--scenarios", &val(), "--profile", "paper-text"]),
+        1,
+        &["authors", "--profile authors"],
+    );
+    let old = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../host-train/tests/data/paper-text-v1.val"
+    );
+    fails(
+        &veer_sim(&["run", "--scenarios", old]),
+        1,
+        &["paper-text", "--profile paper-text"],
+    );
+    let out = veer_sim(&[
+        "run",
+        "--scenarios",
+        old,
+        "--profile",
+        "paper-text",
+        "--limit",
+        "20",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
