@@ -306,6 +306,23 @@ pub struct Record {
 }
 
 impl Record {
+    /// The record of `scenario` with `hits` colliding grid actions. The file convention (agent at
+    /// the origin, heading 0, v = 0) is the caller's to check: only u₀ and r₀ are stored.
+    pub fn of(scenario: &Scenario, hits: u16) -> Self {
+        let mut obstacles = [Obstacle::default(); MAX_OBSTACLES];
+        for (slot, o) in obstacles.iter_mut().zip(scenario.obstacles()) {
+            *slot = *o;
+        }
+        Record {
+            u0: scenario.agent().twist.u,
+            r0: scenario.agent().twist.r,
+            // A scenario holds 1..=MAX_OBSTACLES obstacles.
+            n_obst: scenario.obstacles().len() as u8,
+            hits,
+            obstacles,
+        }
+    }
+
     /// The agent's initial state, (0, 0, 0, u₀, 0, r₀).
     pub fn agent(&self) -> State {
         State::new(0.0, 0.0, 0.0, self.u0, 0.0, self.r0)

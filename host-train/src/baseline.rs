@@ -353,32 +353,17 @@ mod tests {
     #[test]
     fn stats_count_every_situation_independently_of_threads() {
         let rules = BoxRules::default();
-        let a = box_stats(
-            ModelKind::PointMass,
-            RiskProfile::Authors,
-            rules,
-            Grid::default(),
-            300,
-            1,
-        )
-        .unwrap();
+        let stats = || {
+            let (m, p) = (ModelKind::PointMass, RiskProfile::Authors);
+            box_stats(m, p, rules, Grid::default(), 300, 1).unwrap()
+        };
+        let a = stats();
         assert_eq!(a.total(), 300);
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        let b = one
-            .install(|| {
-                box_stats(
-                    ModelKind::PointMass,
-                    RiskProfile::Authors,
-                    rules,
-                    Grid::default(),
-                    300,
-                    1,
-                )
-            })
-            .unwrap();
+        let b = one.install(stats);
         assert_eq!(a, b);
         // CR = 0 has no threatening obstacle; CR > 0 has at least one.
         assert!(a.counts[0][1..].iter().all(|&c| c == 0));

@@ -8,6 +8,13 @@ use veer_train::model::ModelKind;
 use veer_train::scenario::authors::{self, AuthorsError};
 use veer_train::scenario::generator::Generator;
 
+fn import(
+    dir: &std::path::Path,
+    profile: RiskProfile,
+) -> Result<authors::AuthorsImport, AuthorsError> {
+    authors::import(dir, ModelKind::PointMass, Grid::default(), profile)
+}
+
 fn write_files(dir: &std::path::Path, files: [&str; 7]) {
     for (name, text) in authors::FILES.iter().zip(files) {
         std::fs::write(dir.join(name), text).unwrap();
@@ -31,13 +38,7 @@ fn positions_are_shifted_back_one_step_and_cr_recomputed() {
             "0.5\n0.0\n",
         ],
     );
-    let imp = authors::import(
-        dir.path(),
-        ModelKind::PointMass,
-        Grid::default(),
-        RiskProfile::Authors,
-    )
-    .unwrap();
+    let imp = import(dir.path(), RiskProfile::Authors).unwrap();
     assert_eq!(imp.records.len(), 2);
     let o = imp.records[0].used_obstacles()[0];
     assert!((o.x - 30.15).abs() < 1e-5 && o.y == 0.0, "{o:?}");
@@ -66,13 +67,7 @@ fn generated_scenarios_round_trip_through_the_layout() {
     let g = Generator::new(PointMass::default(), Grid::default(), 3);
     let records: Vec<_> = (0..300).map(|i| g.record(i)).collect();
     authors::write(dir.path(), ModelKind::PointMass, &records, 121).unwrap();
-    let imp = authors::import(
-        dir.path(),
-        ModelKind::PointMass,
-        Grid::default(),
-        RiskProfile::Authors,
-    )
-    .unwrap();
+    let imp = import(dir.path(), RiskProfile::Authors).unwrap();
     let a = imp.agreement;
     // Positions pass through decimal text and the one-step shift: CR may move by a hit at a
     // boundary, rarely.
@@ -87,13 +82,7 @@ fn generated_scenarios_round_trip_through_the_layout() {
         }
     }
     // Under the other profile the same scenarios mostly disagree with the files' CR.
-    let paper = authors::import(
-        dir.path(),
-        ModelKind::PointMass,
-        Grid::default(),
-        RiskProfile::PaperText,
-    )
-    .unwrap();
+    let paper = import(dir.path(), RiskProfile::PaperText).unwrap();
     assert!(paper.agreement.exact < 100, "{:?}", paper.agreement);
     assert!(
         paper.agreement.mean_difference > 5.0,
@@ -104,21 +93,14 @@ fn generated_scenarios_round_trip_through_the_layout() {
 
 #[test]
 fn bad_directories_are_typed_errors() {
-    let import = |dir: &std::path::Path| {
-        authors::import(
-            dir,
-            ModelKind::PointMass,
-            Grid::default(),
-            RiskProfile::Authors,
-        )
-    };
+    let open = |dir: &std::path::Path| import(dir, RiskProfile::Authors);
     let dir = tempfile::tempdir().unwrap();
-    assert!(matches!(import(dir.path()), Err(AuthorsError::Io { .. })));
+    assert!(matches!(open(dir.path()), Err(AuthorsError::Io { .. })));
     write_files(
         dir.path(),
         ["1.5\n1.2\n", "0\n", "1\n", "1\n", "1\n", "1\n", "0.1\n"],
     );
-    let e = import(dir.path()).unwrap_err();
+    let e = open(dir.path()).unwrap_err();
     assert!(
         matches!(e, AuthorsError::LineCount { file: "R0", .. }),
         "{e}"
@@ -127,13 +109,13 @@ fn bad_directories_are_typed_errors() {
         dir.path(),
         ["1.5\n", "0\n", "1,2\n", "1\n", "1\n", "1\n", "0.1\n"],
     );
-    let e = import(dir.path()).unwrap_err();
+    let e = open(dir.path()).unwrap_err();
     assert!(e.to_string().contains("obstacle counts differ"), "{e}");
     write_files(
         dir.path(),
         ["NaN\n", "0\n", "1\n", "1\n", "1\n", "1\n", "0.1\n"],
     );
-    let e = import(dir.path()).unwrap_err();
+    let e = open(dir.path()).unwrap_err();
     assert!(matches!(e, AuthorsError::Line { line: 1, .. }), "{e}");
     write_files(
         dir.path(),
@@ -147,12 +129,12 @@ fn bad_directories_are_typed_errors() {
             "0.1\n",
         ],
     );
-    let e = import(dir.path()).unwrap_err();
+    let e = open(dir.path()).unwrap_err();
     assert!(e.to_string().contains("obstacles"), "{e}");
     write_files(
         dir.path(),
         ["1\n", "0\n", "1\n", "1\n", "1\n", "1\n", "1.5\n"],
     );
-    let e = import(dir.path()).unwrap_err();
+    let e = open(dir.path()).unwrap_err();
     assert!(e.to_string().contains("not in [0, 1]"), "{e}");
 }

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use veer_core::obstacle::Obstacle;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
-use veer_core::scenario::{Scenario, MAX_OBSTACLES};
+use veer_core::scenario::Scenario;
 use veer_core::state::State;
 
 /// The seven files, in the order they are read.
@@ -242,17 +242,7 @@ pub fn import(
     let records = scenarios
         .iter()
         .zip(&hits)
-        .map(|(s, &h)| {
-            let mut obstacles = [Obstacle::default(); MAX_OBSTACLES];
-            obstacles[..s.obstacles().len()].copy_from_slice(s.obstacles());
-            Record {
-                u0: s.agent().twist.u,
-                r0: s.agent().twist.r,
-                n_obst: s.obstacles().len() as u8,
-                hits: h.min(u32::from(u16::MAX)) as u16,
-                obstacles,
-            }
-        })
+        .map(|(s, &h)| Record::of(s, h.min(u32::from(u16::MAX)) as u16))
         .collect();
     Ok(AuthorsImport {
         records,

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use veer_core::obstacle::Obstacle;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
-use veer_core::scenario::{Scenario, MAX_OBSTACLES};
+use veer_core::scenario::Scenario;
 use veer_core::state::State;
 
 /// The agent's initial state.
@@ -279,15 +279,7 @@ pub fn import(
                         s.cr_hits, s.cr_cells, s.cr
                     ));
                 }
-                let mut obstacles = [Obstacle::default(); MAX_OBSTACLES];
-                obstacles[..scenario.obstacles().len()].copy_from_slice(scenario.obstacles());
-                Record {
-                    u0: scenario.agent().twist.u,
-                    r0: scenario.agent().twist.r,
-                    n_obst: scenario.obstacles().len() as u8,
-                    hits: hits as u16,
-                    obstacles,
-                }
+                Record::of(scenario, hits as u16)
             })
             .collect::<Vec<_>>()
     });
