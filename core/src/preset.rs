@@ -143,12 +143,19 @@ impl Preset {
         }
     }
 
+    /// The square of [`Preset::collision_distance`]: a squared centre distance below it is a
+    /// collision. Hot loops hoist it and compare dx² + dy² with it, as [`Preset::collides`] does.
+    #[inline(always)]
+    pub fn collision_limit_sq(&self) -> f32 {
+        let d = self.collision_distance();
+        d * d
+    }
+
     /// Whether an obstacle at offset (dx, dy) from the agent's centre is a collision: the one
     /// collision test of veer (module docs).
     #[inline(always)]
     pub fn collides(&self, dx: f32, dy: f32) -> bool {
-        let d = self.collision_distance();
-        dx * dx + dy * dy < d * d
+        dx * dx + dy * dy < self.collision_limit_sq()
     }
 
     /// Simulation steps of a CR roll-out (at most, under `authors`): round(3·t_lim/Δt) under

@@ -222,8 +222,20 @@ fn roll<D: Dynamics, const L: usize, H: Hits>(
     }
     let mut over = [false; L];
     let mut lanes = [H::default(); L];
+    // `Preset::collides`, hoisted: dx² + dy² against the squared collision distance.
+    let limit2 = p.collision_limit_sq();
     model.rollout_lanes(&enc.agent, &inputs, p.risk_steps(), |k, xs, ys, psis| {
         let t = k as f32 * dt;
+        if !stops_when_clear {
+            for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
+                let (ox, oy) = (x + vx * t, y + vy * t);
+                for ((h, px), py) in lanes.iter_mut().zip(xs).zip(ys) {
+                    let (dx, dy) = (ox - px, oy - py);
+                    h.record(bit, dx * dx + dy * dy < limit2);
+                }
+            }
+            return lanes.iter().all(|h| h.done(all));
+        }
         let mut receding = [true; L];
         for ((bit, &(x, y, vx, vy)), last) in enc.tracks.iter().enumerate().zip(&mut last) {
             let (ox, oy) = (x + vx * t, y + vy * t);
@@ -236,16 +248,14 @@ fn roll<D: Dynamics, const L: usize, H: Hits>(
                 .zip(&over)
             {
                 let (dx, dy) = (ox - px, oy - py);
-                h.record(bit, p.collides(dx, dy) & !o);
                 let d2 = dx * dx + dy * dy;
+                h.record(bit, (d2 < limit2) & !o);
                 *rec &= d2 > *d2_last;
                 *d2_last = d2;
             }
         }
-        if stops_when_clear {
-            for ((o, rec), psi) in over.iter_mut().zip(&receding).zip(psis) {
-                *o |= *rec || libm::fabsf(psi - start.psi) > core::f32::consts::PI;
-            }
+        for ((o, rec), psi) in over.iter_mut().zip(&receding).zip(psis) {
+            *o |= *rec || libm::fabsf(psi - start.psi) > core::f32::consts::PI;
         }
         lanes.iter().zip(&over).all(|(h, &o)| o || h.done(all))
     });
