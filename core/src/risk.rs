@@ -157,61 +157,33 @@ impl Encounter {
     }
 }
 
-/// What a lane accumulates: a plain flag for the CR (which lets lanes stop at their first hit),
-/// or a mask of which obstacles it met. The flag is faster (about 33 µs against 43 µs
-/// for the 3-obstacle point-mass bench), so the CR path keeps it.
-trait Hits: Copy + Default {
-    /// Notes whether obstacle `bit` is within the collision distance now.
-    fn record(&mut self, bit: usize, hit: bool);
-    /// Whether this lane needs no more steps, given the mask of all obstacles.
-    fn done(&self, all: u16) -> bool;
-    /// The obstacles met (bit k: obstacle k; for a flag, bit 0 alone).
-    fn mask(&self) -> u16;
-}
-
-impl Hits for bool {
-    #[inline(always)]
-    fn record(&mut self, _: usize, hit: bool) {
-        *self |= hit;
-    }
-    #[inline(always)]
-    fn done(&self, _: u16) -> bool {
-        *self
-    }
-    fn mask(&self) -> u16 {
-        u16::from(*self)
-    }
-}
-
-impl Hits for u16 {
-    #[inline(always)]
-    fn record(&mut self, bit: usize, hit: bool) {
-        *self |= u16::from(hit) << (bit & 15);
-    }
-    #[inline(always)]
-    fn done(&self, all: u16) -> bool {
-        *self == all
-    }
-    fn mask(&self) -> u16 {
-        *self
-    }
-}
-
-/// Rolls out up to `L` actions together and returns what each lane met; a lane is finished when
-/// [`Hits::done`] or, under a profile that
+/// Rolls out up to `L` actions together and returns what each lane met: with `EXHAUSTIVE`, the
+/// mask of the obstacles it came within the collision distance of (bit k: obstacle k), which
+/// finishes a lane once every obstacle was met; without, 1 or 0 (collided or not), which finishes
+/// a lane at its first hit (the CR fast path). A lane is also finished, under a profile that
 /// [`stops_when_clear`](crate::preset::RiskProfile::stops_when_clear), once every obstacle
 /// recedes or its heading has turned by more than π; all stop when every lane is finished or at
 /// [`Preset::risk_steps`](crate::preset::Preset::risk_steps).
-fn roll<D: Dynamics, const L: usize, H: Hits>(
+///
+/// Per-lane state is kept as `u32` arrays (0/1 flags, bit masks) and updated by index loops over
+/// fixed-size arrays: this form vectorises, while `bool` arrays made the compiler move every
+/// comparison out of the vector registers lane by lane (3-obstacle point-mass CR 81 → 53 µs on
+/// one Xeon core, docs/benchmarks.md).
+// `i < L`, `bit < 16` and every array has length L or MAX_RISK_OBSTACLES: the indexings cannot
+// fail.
+#[allow(clippy::indexing_slicing)]
+#[inline(always)]
+fn roll<D: Dynamics, const L: usize, const EXHAUSTIVE: bool>(
     model: &D,
     enc: &Encounter,
     actions: &[Action; L],
-) -> [H; L] {
+) -> [u32; L] {
     let p = model.preset();
     let dt = p.dt;
     let stops_when_clear = p.profile.stops_when_clear();
     // n ≤ 16 obstacles: the shift stays inside u32.
-    let all = ((1u32 << enc.tracks.len().min(16)) - 1) as u16;
+    let all = (1u32 << enc.tracks.len().min(16)) - 1;
+    let done = |h: u32| if EXHAUSTIVE { h == all } else { h != 0 };
     let inputs = actions.map(|a| model.input(a));
     let start = enc.agent.pose;
     // Squared distance of every obstacle from every lane at the previous step (t = 0 first).
@@ -220,8 +192,9 @@ fn roll<D: Dynamics, const L: usize, H: Hits>(
         let (dx, dy) = (x - start.x, y - start.y);
         *l = [dx * dx + dy * dy; L];
     }
-    let mut over = [false; L];
-    let mut lanes = [H::default(); L];
+    // 1 once a lane's roll-out has ended clear (everything receding, or turned by π).
+    let mut over = [0u32; L];
+    let mut lanes = [0u32; L];
     // `Preset::collides`, hoisted: dx² + dy² against the squared collision distance.
     let limit2 = p.collision_limit_sq();
     model.rollout_lanes(&enc.agent, &inputs, p.risk_steps(), |k, xs, ys, psis| {
@@ -229,42 +202,40 @@ fn roll<D: Dynamics, const L: usize, H: Hits>(
         if !stops_when_clear {
             for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
                 let (ox, oy) = (x + vx * t, y + vy * t);
-                for ((h, px), py) in lanes.iter_mut().zip(xs).zip(ys) {
-                    let (dx, dy) = (ox - px, oy - py);
-                    h.record(bit, dx * dx + dy * dy < limit2);
+                let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
+                for i in 0..L {
+                    let (dx, dy) = (ox - xs[i], oy - ys[i]);
+                    lanes[i] |= u32::from(dx * dx + dy * dy < limit2) << shift;
                 }
             }
-            return lanes.iter().all(|h| h.done(all));
+            return (0..L).all(|i| done(lanes[i]));
         }
-        let mut receding = [true; L];
-        for ((bit, &(x, y, vx, vy)), last) in enc.tracks.iter().enumerate().zip(&mut last) {
+        let mut receding = [1u32; L];
+        for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
             let (ox, oy) = (x + vx * t, y + vy * t);
-            for (((((h, px), py), d2_last), rec), o) in lanes
-                .iter_mut()
-                .zip(xs)
-                .zip(ys)
-                .zip(last.iter_mut())
-                .zip(&mut receding)
-                .zip(&over)
-            {
-                let (dx, dy) = (ox - px, oy - py);
+            let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
+            let last = &mut last[bit];
+            for i in 0..L {
+                let (dx, dy) = (ox - xs[i], oy - ys[i]);
                 let d2 = dx * dx + dy * dy;
-                h.record(bit, (d2 < limit2) & !o);
-                *rec &= d2 > *d2_last;
-                *d2_last = d2;
+                // A lane that ended clear records nothing more.
+                lanes[i] |= (u32::from(d2 < limit2) & (over[i] ^ 1)) << shift;
+                receding[i] &= u32::from(d2 > last[i]);
+                last[i] = d2;
             }
         }
-        for ((o, rec), psi) in over.iter_mut().zip(&receding).zip(psis) {
-            *o |= *rec || libm::fabsf(psi - start.psi) > core::f32::consts::PI;
+        for i in 0..L {
+            let turned = u32::from(libm::fabsf(psis[i] - start.psi) > core::f32::consts::PI);
+            over[i] |= receding[i] | turned;
         }
-        lanes.iter().zip(&over).all(|(h, &o)| o || h.done(all))
+        (0..L).all(|i| over[i] != 0 || done(lanes[i]))
     });
     lanes
 }
 
 /// Whether holding `action` from the scenario's start collides (the CR rule for one action).
 pub fn collides<D: Dynamics>(model: &D, scenario: &Scenario, action: Action) -> bool {
-    roll::<D, 1, bool>(model, &Encounter::of(scenario), &[action]) == [true]
+    roll::<D, 1, false>(model, &Encounter::of(scenario), &[action]) == [1]
 }
 
 /// Calls `visit(i, j, mask)` for every grid cell (a_u index `i` outer, a_r index `j` inner) with
@@ -299,10 +270,11 @@ fn cells<D: Dynamics>(
             let (i, j) = cell((first + l as u32).min(cells - 1));
             grid.action(i, j)
         });
+        // At most 16 obstacles: the masks fit in u16.
         let masks: [u16; LANES] = if exhaustive {
-            roll::<D, LANES, u16>(model, enc, &actions)
+            roll::<D, LANES, true>(model, enc, &actions).map(|h| h as u16)
         } else {
-            roll::<D, LANES, bool>(model, enc, &actions).map(|h| h.mask())
+            roll::<D, LANES, false>(model, enc, &actions).map(|h| h as u16)
         };
         for (l, &mask) in masks.iter().enumerate() {
             let c = first + l as u32;
