@@ -1,8 +1,8 @@
 //! Host side of the closed loop (std): files, batches on threads, summaries, traces, sweeps and
 //! plots. The `veer-sim` CLI is a thin layer over this module.
 //!
-//! Scenario files are read with veer-train's readers (the binary VEERSCEN pool / validation
-//! format and the JSON Lines interchange), plots are veer-train's; nothing of those formats is
+//! Scenario files are read with veer-host's readers (the binary VEERSCEN pool / validation
+//! format and the JSON Lines interchange), plots are veer-host's; nothing of those formats is
 //! re-implemented here. Every output is written atomically (a temporary file beside the target,
 //! renamed when complete), and every input is checked before the first output is written.
 
@@ -20,12 +20,13 @@ use veer_core::policy::Policy;
 use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::Grid;
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
-use veer_train::model::ModelKind;
-use veer_train::plot::PlotError;
-use veer_train::scenario::format::{FormatError, Record, MAGIC as SCENARIO_MAGIC};
-use veer_train::scenario::jsonl::{self, JsonlError};
-use veer_train::scenario::pool;
-use veer_train::with_model;
+use veer_host::model::ModelKind;
+#[cfg(feature = "plot")]
+use veer_host::plot::PlotError;
+use veer_host::scenario::format::{FormatError, Record, MAGIC as SCENARIO_MAGIC};
+use veer_host::scenario::jsonl::{self, JsonlError};
+use veer_host::scenario::pool;
+use veer_host::with_model;
 
 /// Everything that can go wrong on the host side; every variant names its file where it has one.
 #[derive(Debug, thiserror::Error)]
@@ -99,6 +100,7 @@ pub enum SimError {
         error: veer_core::Error,
     },
     /// A plot could not be drawn.
+    #[cfg(feature = "plot")]
     #[error(transparent)]
     Plot(#[from] PlotError),
     /// A bad combination of arguments.
@@ -407,7 +409,7 @@ pub fn trajectory(
     index: usize,
     noise: &SensorNoise,
     seed: u64,
-) -> Result<(RunResult, Vec<veer_train::eval::TraceRow>), SimError> {
+) -> Result<(RunResult, Vec<veer_host::eval::TraceRow>), SimError> {
     check_pair(actor, set)?;
     let policy = actor.actor();
     let scenario = set
@@ -418,7 +420,7 @@ pub fn trajectory(
     let r = with_model!(set.model, set.profile, |m| {
         let c = Controller::new(policy, m).map_err(|error| SimError::Episode { index, error })?;
         closed_loop::run(&c, scenario, noise, seed, index as u64, |s| {
-            rows.push(veer_train::eval::TraceRow {
+            rows.push(veer_host::eval::TraceRow {
                 t: s.time,
                 agent: *s.agent,
                 obstacles: s.obstacles.to_vec(),
@@ -815,6 +817,7 @@ pub fn sweep_table(kinds: &[NoiseKind], values: &[f32], points: &[SweepPoint]) -
 }
 
 /// The sweep figure: success ratio against σ (p for dropout), one line per noise model.
+#[cfg(feature = "plot")]
 pub fn sweep_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<(), SimError> {
     let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for k in NoiseKind::ALL {
@@ -832,6 +835,6 @@ pub fn sweep_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<(),
             series.push((label.into(), pts));
         }
     }
-    veer_train::plot::success_lines(path, title, "σ (dropout: p)", &series)?;
+    veer_host::plot::success_lines(path, title, "σ (dropout: p)", &series)?;
     Ok(())
 }

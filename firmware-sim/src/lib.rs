@@ -15,7 +15,7 @@
 //!   sensors, one line each), printed by the firmware's `closedloop` and `veer-sim firmware-lines`.
 //!
 //! With the default `std` feature:
-//! - [`host`]: actor and scenario files (through veer-train's readers), batches on threads,
+//! - [`host`]: actor and scenario files (through veer-host's readers), batches on threads,
 //!   summaries, traces, noise sweeps, plots; the `veer-sim` CLI (`run`, `sweep`, `maneuver`).
 //! - [`maneuver`]: open-loop runs and the standard ship maneuvering tests.
 //!

@@ -51,7 +51,7 @@ struct Files {
     /// given: point-mass (embedded in the binary), or robot and kvlcc2 (data/MODEL.actor.q8 and
     /// data/MODEL.val of the source checkout this binary was built from).
     #[arg(long, value_enum, default_value = "point-mass")]
-    model: veer_train::model::ModelKind,
+    model: veer_host::model::ModelKind,
     /// Actor file: VEERACTR (f32) or VEERQACT (int8), told apart by the magic bytes
     /// [default: the shipped actor of --model].
     #[arg(long, value_name = "FILE")]
@@ -65,7 +65,7 @@ struct Files {
     limit: Option<usize>,
     /// Risk profile of the scenario file (collision distance of the episodes): authors (default)
     /// or paper-text; a file made under another profile is refused.
-    #[arg(long, default_value = "authors", value_parser = veer_train::model::parse_profile)]
+    #[arg(long, default_value = "authors", value_parser = veer_host::model::parse_profile)]
     profile: RiskProfile,
     /// Seed of the sensor noise (scenario i draws from ChaCha8 stream (seed, i)).
     #[arg(long, default_value_t = 0)]
@@ -388,7 +388,7 @@ fn shipped(name: &str) -> PathBuf {
 }
 
 fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
-    use veer_train::model::ModelKind as Model;
+    use veer_host::model::ModelKind as Model;
     let actor = match (&i.actor, i.model) {
         (Some(p), _) => ActorFile::read(p)?,
         (None, Model::PointMass) => ActorFile::embedded()?,
@@ -460,6 +460,9 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
     if a.plot > 0 && a.out_dir.is_none() {
         return Err(SimError::Usage("--plot N needs --out-dir DIR".into()));
     }
+    if a.plot > 0 && !cfg!(feature = "plot") {
+        return Err(SimError::Usage(NO_PLOT.into()));
+    }
     let seed = a.inputs.seed;
     let (results, traces) = host::run_set(&actor, &set, &noise, seed, trace)?;
     let summary = Summary::new(&set, &results);
@@ -483,6 +486,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
         let csv = dir.join("scenarios.csv");
         host::write_text(&csv, &[&host::scenarios_csv(&set, &results)])?;
         println!("wrote {}", csv.display());
+        #[cfg(feature = "plot")]
         for i in 0..a.plot.min(set.scenarios.len()) {
             let (r, rows) = host::trajectory(&actor, &set, i, &noise, seed)?;
             let rec = &set.records[i];
@@ -496,9 +500,9 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
                 r.min_distance
             );
             let path = dir.join(format!("trajectory-{i:04}.png"));
-            veer_train::plot::trajectories(
+            veer_host::plot::trajectories(
                 &path,
-                &veer_train::plot::TrajectoryPlot {
+                &veer_host::plot::TrajectoryPlot {
                     title,
                     r_coll: set.preset().r_coll,
                     trace: &rows,
@@ -533,16 +537,26 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
     })?;
     let csv = a.out_dir.join("noise-sweep.csv");
     let png = a.out_dir.join("noise-sweep.png");
-    let title = format!(
-        "{} actor, {} scenarios: success vs sensor noise",
-        actor.actor().kind(),
-        set.scenarios.len()
-    );
-    host::sweep_plot(&png, &title, &points)?;
     host::write_text(&csv, &[&host::sweep_csv(&points)])?;
-    println!("wrote {}\nwrote {}", csv.display(), png.display());
+    println!("wrote {}", csv.display());
+    #[cfg(feature = "plot")]
+    {
+        let title = format!(
+            "{} actor, {} scenarios: success vs sensor noise",
+            actor.actor().kind(),
+            set.scenarios.len()
+        );
+        host::sweep_plot(&png, &title, &points)?;
+        println!("wrote {}", png.display());
+    }
+    #[cfg(not(feature = "plot"))]
+    eprintln!("{} not drawn: {NO_PLOT}", png.display());
     Ok(())
 }
+
+/// Why a figure is missing: plots are a build feature, off by default (docs/benchmarks.md).
+const NO_PLOT: &str = "this veer-sim was built without plots; \
+rebuild with `cargo build --release -p veer-sim --features plot`";
 
 fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), String> {
     let actor = match &a.actor {

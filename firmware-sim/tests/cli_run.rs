@@ -193,6 +193,23 @@ fn run_writes_its_outputs() {
     fs::write(&actor, common::int8_actor(2)).unwrap();
     let trace = dir.join("trace.jsonl");
     let out_dir = dir.join("out");
+    // PNGs are the `plot` feature; without it `--plot N` is refused with the rebuild command
+    // and the rest of this test runs without figures (CI runs it both ways, .ci/run).
+    let plots = if cfg!(feature = "plot") { "2" } else { "0" };
+    if !cfg!(feature = "plot") {
+        let o = veer_sim(&[
+            "run",
+            "--actor",
+            s(&actor),
+            "--scenarios",
+            &val(),
+            "--plot",
+            "1",
+            "--out-dir",
+            s(&out_dir),
+        ]);
+        fails(&o, 1, &["--features plot"]);
+    }
     let args = [
         "run",
         "--actor",
@@ -210,7 +227,7 @@ fn run_writes_its_outputs() {
         "--trace",
         s(&trace),
         "--plot",
-        "2",
+        plots,
         "--out-dir",
         s(&out_dir),
         "--per-scenario",
@@ -232,14 +249,18 @@ fn run_writes_its_outputs() {
     assert!(
         csv.starts_with("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps\n")
     );
-    only(
-        &out_dir,
-        &[
-            "scenarios.csv",
-            "trajectory-0000.png",
-            "trajectory-0001.png",
-        ],
-    );
+    if cfg!(feature = "plot") {
+        only(
+            &out_dir,
+            &[
+                "scenarios.csv",
+                "trajectory-0000.png",
+                "trajectory-0001.png",
+            ],
+        );
+    } else {
+        only(&out_dir, &["scenarios.csv"]);
+    }
     // The same command again: the same bytes.
     let first = fs::read(&trace).unwrap();
     assert!(veer_sim(&args).status.success());
@@ -264,7 +285,12 @@ fn run_writes_its_outputs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = fs::read_to_string(sweep_dir.join("noise-sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5, "{csv}");
-    only(&sweep_dir, &["noise-sweep.csv", "noise-sweep.png"]);
+    if cfg!(feature = "plot") {
+        only(&sweep_dir, &["noise-sweep.csv", "noise-sweep.png"]);
+    } else {
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--features plot"));
+        only(&sweep_dir, &["noise-sweep.csv"]);
+    }
 }
 
 #[test]
@@ -290,7 +316,7 @@ fn run_picks_the_shipped_data_of_a_model_and_checks_profiles() {
     );
     let old = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../host-train/tests/data/paper-text-v1.val"
+        "/../host/tests/data/paper-text-v1.val"
     );
     fails(
         &veer_sim(&["run", "--scenarios", old]),

@@ -96,7 +96,7 @@ fn zero_noise_is_the_noiseless_loop_and_veer_train_eval() {
     };
     let mut outcomes = [0usize; 2];
     for (rec, mine) in set.records.iter().zip(&clean) {
-        let theirs = veer_train::eval::run_episode(&PointMass::default(), rec, &act, None).unwrap();
+        let theirs = veer_host::eval::run_episode(&PointMass::default(), rec, &act, None).unwrap();
         assert_eq!(
             (
                 theirs.outcome,

@@ -9,9 +9,6 @@
 //! `Preset::collides` with the agent nor with any earlier obstacle), then heading
 //! U[0, 2π) and speed U[preset.obstacle_speed].
 
-use crate::model::ModelKind;
-use crate::scenario::rng::{stream, uniform, unit};
-use crate::with_model;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use veer_core::baseline::{BoxEpisode, BoxRules};
@@ -20,6 +17,9 @@ use veer_core::obstacle::Obstacle;
 use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::{assess, Encounter, Grid};
 use veer_core::state::State;
+use veer_host::model::ModelKind;
+use veer_host::scenario::rng::{stream, uniform, unit};
+use veer_host::with_model;
 
 /// Position draws per obstacle before giving up (the box is too small for the obstacles).
 pub const MAX_PLACEMENT_TRIES: u32 = 10_000;
@@ -237,8 +237,8 @@ impl BoxStats {
         &self,
         path: &std::path::Path,
         title: &str,
-    ) -> Result<(), crate::plot::PlotError> {
-        use crate::plot::{Series, StackedBars, PALETTE};
+    ) -> Result<(), veer_host::plot::PlotError> {
+        use veer_host::plot::{Series, StackedBars, PALETTE};
         let cells = self.cells as usize;
         let w = 1.0 / cells as f64;
         StackedBars {

@@ -8,18 +8,20 @@ use std::process::ExitCode;
 use veer_core::baseline::BoxRules;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
-use veer_train::baseline::box_stats;
-use veer_train::export::{onnx, ActorParams};
-use veer_train::model::{parse_profile, ModelKind};
-use veer_train::scenario::format::{FileKind, Header};
-use veer_train::scenario::gof::chi_square;
-use veer_train::scenario::jsonl::{self, JsonScenario};
-use veer_train::scenario::pool::{
+use veer_host::model::{parse_profile, ModelKind};
+use veer_host::scenario::format::{FileKind, Header};
+use veer_host::scenario::gof::chi_square;
+use veer_host::scenario::jsonl::{self, JsonScenario};
+use veer_host::scenario::pool::{
     build_pool, write_atomically, write_scenario_file, BuildOptions, ScenarioFile,
 };
-use veer_train::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
-use veer_train::scenario::stats::CrHistogram;
-use veer_train::scenario::validation;
+use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
+use veer_host::scenario::stats::CrHistogram;
+use veer_host::scenario::validation;
+use veer_train::baseline::box_stats;
+#[cfg(feature = "onnx")]
+use veer_train::export::onnx;
+use veer_train::export::ActorParams;
 use veer_train::train::{train, EnvKind, TrainConfig};
 
 #[derive(Parser, Debug)]
@@ -521,7 +523,7 @@ fn import(a: Import) -> Result<()> {
         let model = a
             .model
             .context("an authors-layout directory needs --model (its files name none)")?;
-        let imp = veer_train::scenario::authors::import(&a.file, model, a.grid, profile)?;
+        let imp = veer_host::scenario::authors::import(&a.file, model, a.grid, profile)?;
         println!("{} (profile {})", imp.agreement.summary(), profile.name());
         jsonl::Imported {
             model,
@@ -735,7 +737,7 @@ fn pool_stats(a: PoolStats) -> Result<()> {
     let hist = CrHistogram::of(&f)?;
     print!("{}", hist.table());
     if let Some(png) = a.png {
-        veer_train::scenario::stats::render_png(
+        veer_host::scenario::stats::render_png(
             &hist,
             &png,
             &format!("{} {} ({} records)", h.model, h.kind, f.len()),
@@ -850,12 +852,19 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// Why an `.onnx` path is refused: ONNX is a build feature (on by default).
+#[cfg(not(feature = "onnx"))]
+const NO_ONNX: &str = "this veer-train was built without ONNX (the `onnx` feature, on by default)";
+
 /// Reads an actor file by extension: `.onnx` through the ONNX importer, else a veer weights file.
 fn read_actor(path: &std::path::Path, model: Option<ModelKind>) -> Result<ActorParams> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     if path.extension().is_some_and(|e| e == "onnx") {
-        let model = model.map_or("", |m| m.name());
-        onnx::import(&bytes, model).with_context(|| format!("{}", path.display()))
+        #[cfg(not(feature = "onnx"))]
+        bail!("{}: {NO_ONNX} (model {model:?})", path.display());
+        #[cfg(feature = "onnx")]
+        onnx::import(&bytes, model.map_or("", |m| m.name()))
+            .with_context(|| format!("{}", path.display()))
     } else {
         ActorParams::from_weights_file(&bytes).with_context(|| format!("{}", path.display()))
     }
@@ -920,7 +929,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         records.truncate(n);
     }
     let cells = file.header().cells();
-    let summary = veer_train::with_model!(model, profile, |m| veer_train::eval::evaluate(
+    let summary = veer_host::with_model!(model, profile, |m| veer_host::eval::evaluate(
         &m, &records, cells, &act
     ))?;
     println!(
@@ -940,7 +949,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         std::fs::create_dir_all(&dir)?;
         for (i, r) in records.iter().take(a.plot).enumerate() {
             let mut trace = Vec::new();
-            let res = veer_train::with_model!(model, profile, |m| veer_train::eval::run_episode(
+            let res = veer_host::with_model!(model, profile, |m| veer_host::eval::run_episode(
                 &m,
                 r,
                 &act,
@@ -951,9 +960,9 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
                 "scenario {i}: N_obst {}, CR {}/{} — {:?} at {:.1} s, min distance {:.2} m",
                 r.n_obst, r.hits, cells, res.outcome, res.time, res.min_distance
             );
-            veer_train::plot::trajectories(
+            veer_host::plot::trajectories(
                 &path,
-                &veer_train::plot::TrajectoryPlot {
+                &veer_host::plot::TrajectoryPlot {
                     title,
                     r_coll: file.header().preset().collision_distance(),
                     trace: &trace,
@@ -980,7 +989,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         records.truncate(n);
     }
     let n_in = usize::from(actor.widths[0]);
-    let calibration = veer_train::with_model!(model, profile, |m| quantize::collect_observations(
+    let calibration = veer_host::with_model!(model, profile, |m| quantize::collect_observations(
         &m,
         &records,
         n_in,
@@ -1008,7 +1017,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     let q8_policy = load_policy(&a.out, model)?;
     let cells = file.header().cells();
     for (name, p) in [("f32", &f32_policy), ("int8", &q8_policy)] {
-        let s = veer_train::with_model!(model, profile, |m| veer_train::eval::evaluate(
+        let s = veer_host::with_model!(model, profile, |m| veer_host::eval::evaluate(
             &m, &records, cells, p
         ))?;
         println!(
@@ -1026,6 +1035,9 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
         actor.model = m.name().into();
     }
     let bytes = if a.out.extension().is_some_and(|e| e == "onnx") {
+        #[cfg(not(feature = "onnx"))]
+        bail!("{}: {NO_ONNX}", a.out.display());
+        #[cfg(feature = "onnx")]
         onnx::export(&actor)?
     } else {
         if actor.model.is_empty() {
@@ -1086,7 +1098,7 @@ fn curves_cmd(a: CurvesArgs) -> Result<()> {
         }
         curves.push((label, points));
     }
-    veer_train::plot::learning_curves(&a.out, &curves)?;
+    veer_host::plot::learning_curves(&a.out, &curves)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -29,14 +29,14 @@
 //!
 //! Rounding is half away from zero throughout (`f64::round`), as TFLite's converter does.
 
-use crate::eval::run_episode;
 use crate::export::ActorParams;
-use crate::scenario::format::Record;
 use anyhow::{bail, Result};
 use rayon::prelude::*;
 use veer_core::dynamics::Dynamics;
 use veer_core::observation::FEATURE_BOUND;
 use veer_core::policy::quantized::{self, LayerParams, QuantizedActor, ACT_MAX, HIDDEN_ZERO_POINT};
+use veer_host::eval::run_episode;
+use veer_host::scenario::format::Record;
 
 /// Calibration observations, row-major (`len / n_in` observations of `n_in` features).
 #[derive(Debug, Clone, PartialEq)]
@@ -593,7 +593,7 @@ mod tests {
 #[cfg(test)]
 mod gptq_tests {
     use super::*;
-    use crate::scenario::rng::stream;
+    use veer_host::scenario::rng::stream;
 
     /// Output error ‖(W − s·Q) x‖² summed over inputs.
     fn output_error(w: &[f64], q: &[i8], s: &[f64], cols: usize, x: &[Vec<f64>]) -> f64 {
@@ -614,7 +614,8 @@ mod gptq_tests {
     #[test]
     fn gptq_beats_round_to_nearest_on_correlated_inputs() {
         let mut rng = stream(3, 0);
-        let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * crate::scenario::rng::unit(&mut rng);
+        let mut uniform =
+            |lo: f64, hi: f64| lo + (hi - lo) * veer_host::scenario::rng::unit(&mut rng);
         let (rows, cols) = (16, 20);
         let w: Vec<f64> = (0..rows * cols).map(|_| uniform(-1.0, 1.0)).collect();
         let s: Vec<f64> = (0..rows)

@@ -15,14 +15,11 @@
 //! # Run directory
 //! `config.toml` (the exact config and veer version), `metrics.csv`, `learning_curve.png`,
 //! `checkpoint.bin` (TD3 state + loop counters + metrics), `actor.veer` (weights file of the
-//! latest actor) and, at the end, `actor.onnx`.
+//! latest actor) and, at the end, `actor.onnx` (feature `onnx`).
 
-use crate::eval::{evaluate, Summary, CR_BINS};
-use crate::export::{onnx, ActorParams};
-use crate::model::ModelKind;
-use crate::scenario::pool::{write_atomically, ScenarioFile};
-use crate::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
-use crate::scenario::validation::ValidationSet;
+#[cfg(feature = "onnx")]
+use crate::export::onnx;
+use crate::export::ActorParams;
 use crate::td3::{Hyperparameters, Td3};
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -35,6 +32,11 @@ use veer_core::dynamics::Dynamics;
 use veer_core::episode::Episode;
 use veer_core::preset::RiskProfile;
 use veer_core::state::Action;
+use veer_host::eval::{evaluate, Summary, CR_BINS};
+use veer_host::model::ModelKind;
+use veer_host::scenario::pool::{write_atomically, ScenarioFile};
+use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
+use veer_host::scenario::validation::ValidationSet;
 
 /// Which training environment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -55,7 +57,7 @@ pub struct TrainConfig {
     /// Risk profile (SPEC §4–6: collision distance, CR, placement) of the episodes, the pool and
     /// the validation set. Absent in configs written before profiles existed, which all ran
     /// under `paper-text`.
-    #[serde(with = "crate::model::profile_name", default = "paper_text")]
+    #[serde(with = "veer_host::model::profile_name", default = "paper_text")]
     pub profile: RiskProfile,
     /// Training environment.
     pub env: EnvKind,
@@ -304,7 +306,7 @@ pub fn train(
         "validate_every and checkpoint_every must be positive"
     );
     cfg.td3.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    crate::with_model!(cfg.model, cfg.profile, |m| run(
+    veer_host::with_model!(cfg.model, cfg.profile, |m| run(
         m, cfg, dir, resume, stop, progress
     ))
 }
@@ -474,8 +476,12 @@ fn run<D: Dynamics + Clone + Sync>(
     if !interrupted {
         save_checkpoint(dir, &td3, &p)?;
         write_outputs(dir, cfg, &td3, &p)?;
-        let actor = actor_params(cfg, &td3);
-        write_file(&dir.join("actor.onnx"), &onnx::export(&actor)?)?;
+        // Built without ONNX (`--no-default-features`): the weights file alone.
+        #[cfg(feature = "onnx")]
+        write_file(
+            &dir.join("actor.onnx"),
+            &onnx::export(&actor_params(cfg, &td3))?,
+        )?;
     }
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
@@ -531,7 +537,7 @@ fn write_outputs(dir: &Path, cfg: &TrainConfig, td3: &Td3, p: &Progress) -> Resu
             EnvKind::Baseline => format!("{} baseline box", cfg.model.name()),
         };
         let points = p.metrics.iter().map(|r| (r.step, r.success)).collect();
-        crate::plot::learning_curves(&dir.join("learning_curve.png"), &[(label, points)])?;
+        veer_host::plot::learning_curves(&dir.join("learning_curve.png"), &[(label, points)])?;
     }
     write_file(
         &dir.join("actor.veer"),

@@ -5,10 +5,10 @@ use std::path::Path;
 use veer_core::dynamics::{Bicycle, Dynamics, Kvlcc2, PointMass};
 use veer_core::policy::actor::Actor;
 use veer_core::policy::quantized::QuantizedActor;
-use veer_train::eval::evaluate;
+use veer_host::eval::evaluate;
+use veer_host::scenario::pool::ScenarioFile;
 use veer_train::export::ActorParams;
 use veer_train::quantize::{accuracy, collect_observations, quantize};
-use veer_train::scenario::pool::ScenarioFile;
 
 fn data(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -6,10 +6,10 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 use veer_core::preset::RiskProfile;
-use veer_train::model::ModelKind;
-use veer_train::scenario::format::{FormatError, HEADER_LEN, RECORD_LEN};
-use veer_train::scenario::generator::Generator;
-use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::model::ModelKind;
+use veer_host::scenario::format::{FormatError, HEADER_LEN, RECORD_LEN};
+use veer_host::scenario::generator::Generator;
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 
 fn truncate(path: &Path, len: u64) {
     OpenOptions::new()

@@ -5,10 +5,10 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
+use veer_host::model::ModelKind;
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::scenario::validation;
 use veer_train::export::ActorParams;
-use veer_train::model::ModelKind;
-use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
-use veer_train::scenario::validation;
 use veer_train::td3::Hyperparameters;
 use veer_train::train::{train, EnvKind, TrainConfig};
 
@@ -85,9 +85,14 @@ fn smoke_training_gives_finite_losses_and_a_valid_export() {
         let mut y = [0.0f32; 2];
         actor.forward(&[0.1; 20], &mut y).unwrap();
         assert!(y.iter().all(|v| v.is_finite() && v.abs() <= 1.0));
-        let onnx = std::fs::read(dir.join("actor.onnx")).unwrap();
-        let from_onnx = veer_train::export::onnx::import(&onnx, "point-mass").unwrap();
-        assert_eq!(from_onnx, ActorParams::from_weights_file(&veer).unwrap());
+        #[cfg(feature = "onnx")]
+        {
+            let onnx = std::fs::read(dir.join("actor.onnx")).unwrap();
+            let from_onnx = veer_train::export::onnx::import(&onnx, "point-mass").unwrap();
+            assert_eq!(from_onnx, ActorParams::from_weights_file(&veer).unwrap());
+        }
+        #[cfg(not(feature = "onnx"))]
+        assert!(!dir.join("actor.onnx").exists());
         assert!(dir.join("learning_curve.png").exists() && dir.join("config.toml").exists());
     }
 }

@@ -4,6 +4,8 @@
 //! formats: layer widths n₀ … n_L and the parameters in file order (per layer W row-major
 //! nᵢ × nᵢ₋₁, then b), ReLU between layers and tanh at the end.
 
+// tract-onnx and prost (≈ 115 crates) only when ONNX is asked for: feature `onnx`, on by default.
+#[cfg(feature = "onnx")]
 pub mod onnx;
 
 use anyhow::{bail, Context, Result};

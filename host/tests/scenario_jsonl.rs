@@ -2,9 +2,9 @@
 
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
-use veer_train::model::ModelKind;
-use veer_train::scenario::jsonl::{self, JsonlError};
-use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::model::ModelKind;
+use veer_host::scenario::jsonl::{self, JsonlError};
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 
 #[test]
 fn export_import_round_trip_is_lossless() {

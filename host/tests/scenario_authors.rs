@@ -4,9 +4,9 @@
 use veer_core::dynamics::PointMass;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
-use veer_train::model::ModelKind;
-use veer_train::scenario::authors::{self, AuthorsError};
-use veer_train::scenario::generator::Generator;
+use veer_host::model::ModelKind;
+use veer_host::scenario::authors::{self, AuthorsError};
+use veer_host::scenario::generator::Generator;
 
 fn import(
     dir: &std::path::Path,

@@ -2,10 +2,10 @@
 //! (N_obst × CR level) on a small point-mass pool, for all 7 × 3 + 5 distributions and without
 //! renormalisation; a wrong target must be rejected.
 
-use veer_train::model::ModelKind;
-use veer_train::scenario::gof::{chi_square, Gof};
-use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
-use veer_train::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
+use veer_host::model::ModelKind;
+use veer_host::scenario::gof::{chi_square, Gof};
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
 
 const DRAWS: usize = 200_000;
 

@@ -8,10 +8,10 @@ use std::path::Path;
 use veer_core::dynamics::PointMass;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
-use veer_train::model::ModelKind;
-use veer_train::scenario::format::{FileKind, FormatError};
-use veer_train::scenario::generator::Generator;
-use veer_train::scenario::pool::ScenarioFile;
+use veer_host::model::ModelKind;
+use veer_host::scenario::format::{FileKind, FormatError};
+use veer_host::scenario::generator::Generator;
+use veer_host::scenario::pool::ScenarioFile;
 
 fn fixture() -> &'static Path {
     Path::new(concat!(

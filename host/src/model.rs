@@ -79,7 +79,7 @@ pub fn parse_profile(s: &str) -> Result<RiskProfile, String> {
         .ok_or_else(|| format!("unknown risk profile `{s}` (expected one of: authors, paper-text)"))
 }
 
-/// serde for a [`RiskProfile`] by its name (`#[serde(with = "veer_train::model::profile_name")]`).
+/// serde for a [`RiskProfile`] by its name (`#[serde(with = "veer_host::model::profile_name")]`).
 pub mod profile_name {
     use veer_core::preset::RiskProfile;
 
@@ -101,7 +101,7 @@ pub mod profile_name {
 /// ```
 /// use veer_core::dynamics::Dynamics;
 /// use veer_core::preset::RiskProfile;
-/// use veer_train::{model::ModelKind, with_model};
+/// use veer_host::{model::ModelKind, with_model};
 /// let kind = ModelKind::Robot;
 /// let dt = with_model!(kind, |m| m.preset().dt);
 /// assert_eq!(dt, 0.1);

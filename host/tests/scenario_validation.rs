@@ -6,10 +6,10 @@ use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 
 const AUTHORS: RiskProfile = RiskProfile::Authors;
-use veer_train::model::ModelKind;
-use veer_train::scenario::format::FormatError;
-use veer_train::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
-use veer_train::scenario::validation::{self, ValidationSet};
+use veer_host::model::ModelKind;
+use veer_host::scenario::format::FormatError;
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::scenario::validation::{self, ValidationSet};
 
 #[test]
 fn generated_set_is_balanced_valid_and_reproducible() {

@@ -128,6 +128,7 @@ impl CrHistogram {
 
 /// A PNG of the histogram over 0 < CR < 1: bars at the levels k/cells, stacked by N_obst; the
 /// shares of CR = 0 and CR = 1 (left out of the bars, which they would dwarf) go in the title.
+#[cfg(feature = "plot")]
 pub fn render_png(
     h: &CrHistogram,
     path: &std::path::Path,

@@ -1,0 +1,18 @@
+//! # veer-host
+//!
+//! The host-side library that both CLIs share, `veer-train` (training) and `veer-sim` (the
+//! closed loop): everything that needs `std` but neither the learner nor an ONNX runtime. Every
+//! physical computation is veer-core's; this crate names models, reads and writes scenario files
+//! and summarises evaluations.
+//!
+//! - [`model`]: the three dynamics models by name, and [`with_model!`] dispatch to generic code.
+//! - [`scenario`]: the generator, pool files, the CR-targeted sampler, validation sets, JSON Lines
+//!   and the authors' plain-text layout.
+//! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
+//! - `plot` (feature `plot`): PNG figures (plotters).
+
+pub mod eval;
+pub mod model;
+#[cfg(feature = "plot")]
+pub mod plot;
+pub mod scenario;
