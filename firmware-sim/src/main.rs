@@ -5,10 +5,11 @@ use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
+use veer_host::model::ModelKind;
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
-use veer_sim::maneuver::{self, Inputs, Mode, ModelKind, Request, TurnSpec, ZigZagSpec};
+use veer_sim::maneuver::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
 
 /// veer's simulator: the closed loop of a trained actor with sensor noise, noise sweeps, and
@@ -51,7 +52,7 @@ struct Files {
     /// given: point-mass (embedded in the binary), or robot and kvlcc2 (data/MODEL.actor.q8 and
     /// data/MODEL.val of the source checkout this binary was built from).
     #[arg(long, value_enum, default_value = "point-mass")]
-    model: veer_host::model::ModelKind,
+    model: ModelKind,
     /// Actor file: VEERACTR (f32) or VEERQACT (int8), told apart by the magic bytes
     /// [default: the shipped actor of --model].
     #[arg(long, value_name = "FILE")]
@@ -120,21 +121,11 @@ struct SweepArgs {
     out_dir: PathBuf,
 }
 
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-enum ModelArg {
-    /// The paper's point mass (inputs: force, torque).
-    PointMass,
-    /// The kinematic-bicycle mobile robot (inputs: force, steering angle).
-    Robot,
-    /// The KVLCC2 tanker, MMG model (inputs: propeller revolutions, rudder angle).
-    Kvlcc2,
-}
-
 #[derive(Args, Debug)]
 struct ManeuverArgs {
     /// Dynamics model.
     #[arg(long, value_enum)]
-    model: ModelArg,
+    model: ModelKind,
 
     /// Duration of a fixed-input run, s [default: 4·t_lim: 40 s, ship 3360 s]; time limit of a
     /// turning circle or zig-zag [default: 10000 s ship, 1000 s robot].
@@ -223,17 +214,9 @@ fn parse_zigzag(s: &str) -> Result<(f64, f64), String> {
     }
 }
 
-fn model_kind(m: ModelArg) -> ModelKind {
-    match m {
-        ModelArg::PointMass => ModelKind::PointMass,
-        ModelArg::Robot => ModelKind::Robot,
-        ModelArg::Kvlcc2 => ModelKind::Kvlcc2,
-    }
-}
-
 /// Rejects flags that do not belong to the model, then builds the request.
 fn request(a: &ManeuverArgs) -> Result<Request, String> {
-    let model = model_kind(a.model);
+    let model = a.model;
     let name = model.name();
     let reject = |given: bool, flag: &str, models: &str| -> Result<(), String> {
         if given {
@@ -388,10 +371,9 @@ fn shipped(name: &str) -> PathBuf {
 }
 
 fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
-    use veer_host::model::ModelKind as Model;
     let actor = match (&i.actor, i.model) {
         (Some(p), _) => ActorFile::read(p)?,
-        (None, Model::PointMass) => ActorFile::embedded()?,
+        (None, ModelKind::PointMass) => ActorFile::embedded()?,
         (None, m) => ActorFile::read(&shipped(&format!("{m}.actor.q8")))?,
     };
     if i.scenarios.is_none() && i.profile != RiskProfile::default() {
@@ -403,7 +385,7 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
     }
     let mut set = match (&i.scenarios, i.model) {
         (Some(p), _) => ScenarioSet::read(p, i.profile)?,
-        (None, Model::PointMass) => ScenarioSet::embedded()?,
+        (None, ModelKind::PointMass) => ScenarioSet::embedded()?,
         (None, m) => ScenarioSet::read(&shipped(&format!("{m}.val")), i.profile)?,
     };
     if let Some(n) = i.limit {

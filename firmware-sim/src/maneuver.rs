@@ -29,6 +29,7 @@ use veer_core::dynamics::{
     Bicycle, BicycleInput, Dynamics, Kvlcc2, Kvlcc2Input, PointMass, PointMassInput,
 };
 use veer_core::state::{Action, State};
+use veer_host::model::ModelKind;
 
 /// Largest number of steps a request may produce (memory guard: 10⁷ rows ≈ 0.6 GB of CSV).
 pub const MAX_STEPS: u64 = 10_000_000;
@@ -61,53 +62,26 @@ fn err<T>(msg: impl Into<String>) -> Result<T, Error> {
     Err(Error(msg.into()))
 }
 
-/// The three dynamics models of veer-core.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelKind {
-    /// [`PointMass`], inputs surge force and yaw torque.
-    PointMass,
-    /// [`Bicycle`] (the mobile robot), inputs surge force and steering angle.
-    Robot,
-    /// [`Kvlcc2`] (the MMG tanker), inputs propeller revolutions and rudder angle.
-    Kvlcc2,
+/// Default initial surge u₀: the ship's design speed 7.97 m/s (15.5 kn), else the midpoint of
+/// the preset's u₀ range.
+fn default_u0(model: ModelKind) -> f64 {
+    match model {
+        ModelKind::Kvlcc2 => decimal(Kvlcc2::DESIGN_SPEED),
+        _ => decimal(model.preset().u0.lerp(0.5)),
+    }
 }
 
-impl ModelKind {
-    /// The model's name as the CLI spells it (its preset name).
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::PointMass => "point-mass",
-            ModelKind::Robot => "robot",
-            ModelKind::Kvlcc2 => "kvlcc2",
-        }
-    }
+/// The preset simulation step Δt, s (the f32 preset value read as its shortest decimal, so 0.1 s
+/// is 0.1 and the CSV times stay round).
+fn preset_dt(model: ModelKind) -> f64 {
+    decimal(model.preset().dt)
+}
 
-    /// Default initial surge u₀: the ship's design speed 7.97 m/s (15.5 kn), else the midpoint
-    /// of the preset's u₀ range.
-    pub fn default_u0(self) -> f64 {
-        match self {
-            ModelKind::PointMass => decimal(PointMass::default().preset.u0.lerp(0.5)),
-            ModelKind::Robot => decimal(Bicycle::default().preset.u0.lerp(0.5)),
-            ModelKind::Kvlcc2 => decimal(Kvlcc2::DESIGN_SPEED),
-        }
-    }
-
-    /// The preset simulation step Δt, s (the f32 preset value read as its shortest decimal, so
-    /// 0.1 s is 0.1 and the CSV times stay round).
-    pub fn preset_dt(self) -> f64 {
-        decimal(match self {
-            ModelKind::PointMass => PointMass::default().preset.dt,
-            ModelKind::Robot => Bicycle::default().preset.dt,
-            ModelKind::Kvlcc2 => Kvlcc2::default().preset.dt,
-        })
-    }
-
-    /// Length scale for the summaries: L_pp = 320 m for the ship, none for the others.
-    pub fn length(self) -> Option<f64> {
-        match self {
-            ModelKind::Kvlcc2 => Some(f64::from(Kvlcc2::default().params.l_pp)),
-            _ => None,
-        }
+/// Length scale for the summaries: L_pp = 320 m for the ship, none for the others.
+fn length(model: ModelKind) -> Option<f64> {
+    match model {
+        ModelKind::Kvlcc2 => Some(f64::from(Kvlcc2::default().params.l_pp)),
+        _ => None,
     }
 }
 
@@ -203,7 +177,7 @@ pub struct Request {
     pub model: ModelKind,
     /// The mode.
     pub mode: Mode,
-    /// Initial surge u₀, m/s (≥ 0; default [`ModelKind::default_u0`]).
+    /// Initial surge u₀, m/s (≥ 0; default: the ship's design speed, else the midpoint of the preset's u₀ range).
     pub u0: Option<f64>,
     /// Initial yaw rate r₀, rad/s (the robot ignores it: its r is algebraic).
     pub r0: f64,
@@ -451,7 +425,7 @@ pub fn run_with(req: &Request, models: &Models) -> Result<Run, Error> {
             }
             u
         }
-        None => model.default_u0(),
+        None => default_u0(model),
     };
     let r0 = finite(req.r0, "r0")?;
     if r0.abs() > 1.0 {
@@ -461,7 +435,7 @@ pub fn run_with(req: &Request, models: &Models) -> Result<Run, Error> {
     let dt = match req.dt {
         Some(dt) => positive(dt, "dt")?,
         None if maneuver && model == ModelKind::Kvlcc2 => SHIP_MANEUVER_DT,
-        None => model.preset_dt(),
+        None => preset_dt(model),
     };
     if dt > 3600.0 {
         return err(format!("dt must be at most 3600 s, got {dt}"));
@@ -765,7 +739,7 @@ fn turning(
         t180: at180.map(|c| c.0),
         final_speed: f64::from(end.u).hypot(f64::from(end.v)),
         final_r: f64::from(end.r),
-        length: model.length(),
+        length: length(model),
     };
     Run {
         model,

@@ -22,11 +22,11 @@ use veer_core::preset::{Preset, RiskProfile};
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
-    /// The paper's point mass (`veer_core::dynamics::PointMass`).
+    /// The paper's point mass (`veer_core::dynamics::PointMass`; inputs surge force, yaw torque).
     PointMass,
-    /// The kinematic bicycle mobile robot (`veer_core::dynamics::Bicycle`).
+    /// The kinematic bicycle mobile robot (`veer_core::dynamics::Bicycle`; force, steering).
     Robot,
-    /// The KVLCC2 tanker, MMG model (`veer_core::dynamics::Kvlcc2`).
+    /// The KVLCC2 tanker, MMG model (`veer_core::dynamics::Kvlcc2`; propeller rps, rudder).
     Kvlcc2,
 }
 

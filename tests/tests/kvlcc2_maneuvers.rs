@@ -47,9 +47,10 @@
 //!   under-prediction (model between 50 % and 100 % of the measurement) and, separately, pinned
 //!   to this model's values so that any change of the model shows up.
 
+use veer_host::model::ModelKind;
 use veer_sim::maneuver::{
-    run, Inputs, Mode, ModelKind, Request, Run, Summary, TurnSpec, TurningSummary, ZigZagSpec,
-    ZigZagSummary, TURN_TOTAL_DEG, ZIGZAG_CHECKS,
+    run, Inputs, Mode, Request, Run, Summary, TurnSpec, TurningSummary, ZigZagSpec, ZigZagSummary,
+    TURN_TOTAL_DEG, ZIGZAG_CHECKS,
 };
 
 const L_PP: f64 = 320.0;
