@@ -23,7 +23,7 @@ use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_host::model::ModelKind;
 #[cfg(feature = "plot")]
 use veer_host::plot::PlotError;
-use veer_host::scenario::format::{FormatError, Record, MAGIC as SCENARIO_MAGIC};
+use veer_host::scenario::format::{FormatError, ReadRules, Record, MAGIC as SCENARIO_MAGIC};
 use veer_host::scenario::jsonl::{self, JsonlError};
 use veer_host::scenario::pool;
 use veer_host::with_model;
@@ -196,13 +196,15 @@ pub struct ScenarioSet {
 }
 
 impl ScenarioSet {
-    /// Reads a VEERSCEN file (pool or validation set) made under `profile`, or a JSON Lines
-    /// file (CR recomputed under `profile`), told apart by the first bytes.
-    pub fn read(path: &Path, profile: RiskProfile) -> Result<Self, SimError> {
+    /// Reads a VEERSCEN file (pool or validation set) held to `rules` (its profile and preset,
+    /// [`Header::check_rules`](veer_host::scenario::format::Header::check_rules)), or a JSON
+    /// Lines file (CR recomputed under the rules' profile), told apart by the first bytes.
+    pub fn read(path: &Path, rules: ReadRules) -> Result<Self, SimError> {
+        let profile = rules.profile;
         let bytes = std::fs::read(path).map_err(io_error(path))?;
         let source = Source::File(path.to_path_buf());
         if bytes.starts_with(&SCENARIO_MAGIC) {
-            return Self::from_veerscen(source, &bytes, profile);
+            return Self::from_veerscen(source, &bytes, rules);
         }
         let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
         if first != Some(&b'{') {
@@ -224,21 +226,21 @@ impl ScenarioSet {
         Self::from_veerscen(
             Source::Embedded("data/point-mass.val"),
             embedded::VALIDATION,
-            RiskProfile::default(),
+            ReadRules::default(),
         )
     }
 
-    fn from_veerscen(source: Source, bytes: &[u8], profile: RiskProfile) -> Result<Self, SimError> {
+    fn from_veerscen(source: Source, bytes: &[u8], rules: ReadRules) -> Result<Self, SimError> {
         let bad = |error| SimError::Scenarios {
             path: source.path(),
             error,
         };
         let (header, records) = pool::read_bytes(bytes).map_err(bad)?;
-        header.expect_profile(profile).map_err(bad)?;
+        header.check_rules(rules).map_err(bad)?;
         Self::from_records(
             source,
             header.model,
-            profile,
+            rules.profile,
             header.cells(),
             records,
             vec![],

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
+use veer_host::scenario::format::ReadRules;
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
 use veer_sim::maneuver::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
@@ -68,6 +69,10 @@ struct Files {
     /// or paper-text; a file made under another profile is refused.
     #[arg(long, default_value = "authors", value_parser = veer_host::model::parse_profile)]
     profile: RiskProfile,
+    /// Read a scenario file whose Δt, t_lim, R_coll or ranges differ from the model's preset in
+    /// force (its CR values were computed under those other values); refused without this flag.
+    #[arg(long)]
+    accept_file_preset: bool,
     /// Seed of the sensor noise (scenario i draws from ChaCha8 stream (seed, i)).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -383,10 +388,14 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
             i.profile.name()
         )));
     }
+    let rules = ReadRules {
+        profile: i.profile,
+        accept_file_preset: i.accept_file_preset,
+    };
     let mut set = match (&i.scenarios, i.model) {
-        (Some(p), _) => ScenarioSet::read(p, i.profile)?,
+        (Some(p), _) => ScenarioSet::read(p, rules)?,
         (None, ModelKind::PointMass) => ScenarioSet::embedded()?,
-        (None, m) => ScenarioSet::read(&shipped(&format!("{m}.val")), i.profile)?,
+        (None, m) => ScenarioSet::read(&shipped(&format!("{m}.val")), rules)?,
     };
     if let Some(n) = i.limit {
         if n == 0 {

@@ -338,3 +338,43 @@ fn run_picks_the_shipped_data_of_a_model_and_checks_profiles() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn a_file_made_under_other_preset_values_is_refused_unless_accepted() {
+    use veer_core::risk::Grid;
+    use veer_host::model::ModelKind;
+    use veer_host::scenario::format::{FileKind, Header};
+    use veer_host::scenario::generator::Generator;
+    use veer_host::scenario::pool::write_scenario_file;
+    let dir = tempfile::tempdir().unwrap();
+    let stale = dir.path().join("stale.val");
+    let mut preset = ModelKind::PointMass.preset();
+    preset.t_lim = 12.0;
+    let g = Generator::new(
+        veer_core::dynamics::PointMass::default(),
+        Grid::default(),
+        5,
+    );
+    let records: Vec<_> = (0..10).map(|i| g.record(i)).collect();
+    let h = Header::with_preset(
+        FileKind::Validation,
+        ModelKind::PointMass,
+        &preset,
+        Grid::default(),
+        5,
+        10,
+    );
+    write_scenario_file(&stale, &h, &records).unwrap();
+    let out = veer_sim(&["run", "--scenarios", s(&stale)]);
+    fails(
+        &out,
+        1,
+        &["t_lim is 12.0 in the file but 10.0", "--accept-file-preset"],
+    );
+    let out = veer_sim(&["run", "--scenarios", s(&stale), "--accept-file-preset"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -9,7 +9,7 @@ use veer_core::baseline::BoxRules;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_host::model::{parse_profile, ModelKind};
-use veer_host::scenario::format::{FileKind, Header};
+use veer_host::scenario::format::{FileKind, Header, ReadRules};
 use veer_host::scenario::gof::chi_square;
 use veer_host::scenario::jsonl::{self, JsonScenario};
 use veer_host::scenario::pool::{
@@ -71,6 +71,24 @@ struct ProfileArg {
     /// literally (2·R_coll, fixed t_lim). A file made under another profile is refused.
     #[arg(long, default_value = "authors", value_parser = parse_profile)]
     profile: RiskProfile,
+}
+
+/// `--accept-file-preset`, flattened into every command that reads a scenario file but does not
+/// train (training always holds its files to the preset in force).
+#[derive(Args, Debug, Clone, Copy)]
+struct FilePresetArg {
+    /// Read a scenario file whose Δt, t_lim, R_coll or ranges differ from the model's preset in
+    /// force (its CR values were computed under those other values); refused without this flag.
+    #[arg(long)]
+    accept_file_preset: bool,
+}
+
+/// The rules a reading command holds scenario files to.
+fn rules(profile: ProfileArg, preset: FilePresetArg) -> ReadRules {
+    ReadRules {
+        profile: profile.profile,
+        accept_file_preset: preset.accept_file_preset,
+    }
 }
 
 #[derive(Args, Debug)]
@@ -140,6 +158,8 @@ struct TrainArgs {
 struct EvalArgs {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// The actor: a veer weights file (.veer) or an ONNX model (.onnx).
     actor: PathBuf,
     /// Scenario file (validation set or pool) to evaluate on.
@@ -172,6 +192,8 @@ struct ConvertArgs {
 struct QuantizeArgs {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// The f32 actor (.veer or .onnx).
     actor: PathBuf,
     /// Scenario file (e.g. the model's validation set) whose episodes, driven by the f32 actor,
@@ -206,6 +228,8 @@ enum ValidationCmd {
 struct ValidationBuild {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// Dynamics model (must match the pool's).
     #[arg(long, value_enum)]
     model: ModelKind,
@@ -252,6 +276,8 @@ enum ScenariosCmd {
 struct Export {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// A pool or validation file.
     file: PathBuf,
     /// Output JSONL file.
@@ -292,6 +318,8 @@ struct Import {
 struct Sample {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// Pool file to draw from.
     #[arg(long)]
     pool: PathBuf,
@@ -405,6 +433,8 @@ struct PoolBuild {
 struct PoolStats {
     #[command(flatten)]
     profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
     /// A pool or validation file.
     file: PathBuf,
     /// Also write a PNG histogram (stacked by N_obst) here.
@@ -459,8 +489,13 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
     set_threads(a.threads)?;
     let (records, grid) = match &a.pool {
         Some(path) => {
-            let pool = ScenarioFile::open_expecting(path, None, Some(a.model), a.profile.profile)
-                .with_context(|| format!("reading pool {}", path.display()))?;
+            let pool = ScenarioFile::open_expecting(
+                path,
+                None,
+                Some(a.model),
+                rules(a.profile, a.file_preset),
+            )
+            .with_context(|| format!("reading pool {}", path.display()))?;
             let grid = pool.header().grid();
             (validation::from_pool(&pool, a.size, a.seed)?, grid)
         }
@@ -504,14 +539,14 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
     Ok(())
 }
 
-/// Opens a scenario file of any kind and model made under `profile`.
-fn open_scenarios(path: &std::path::Path, profile: ProfileArg) -> Result<ScenarioFile> {
-    ScenarioFile::open_expecting(path, None, None, profile.profile)
+/// Opens a scenario file of any kind and model under `rules`.
+fn open_scenarios(path: &std::path::Path, rules: ReadRules) -> Result<ScenarioFile> {
+    ScenarioFile::open_expecting(path, None, None, rules)
         .with_context(|| format!("reading {}", path.display()))
 }
 
 fn export(a: Export) -> Result<()> {
-    let f = open_scenarios(&a.file, a.profile)?;
+    let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let n = jsonl::export(&f, &a.out)?;
     eprintln!("{}: {n} scenarios", a.out.display());
     Ok(())
@@ -564,8 +599,13 @@ fn import(a: Import) -> Result<()> {
 }
 
 fn sample(a: Sample) -> Result<()> {
-    let pool = ScenarioFile::open_expecting(&a.pool, None, Some(a.model), a.profile.profile)
-        .with_context(|| format!("reading pool {}", a.pool.display()))?;
+    let pool = ScenarioFile::open_expecting(
+        &a.pool,
+        None,
+        Some(a.model),
+        rules(a.profile, a.file_preset),
+    )
+    .with_context(|| format!("reading pool {}", a.pool.display()))?;
     let index = PoolIndex::build(&pool)?;
     let cells = index.cells() as usize;
     let mut s = Sampler::new(index, &a.cr, &a.ratio, a.seed)?;
@@ -721,7 +761,7 @@ fn pool_build(a: PoolBuild) -> Result<()> {
 }
 
 fn pool_stats(a: PoolStats) -> Result<()> {
-    let f = open_scenarios(&a.file, a.profile)?;
+    let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let h = f.header();
     println!(
         "{}: {} of model {}, profile {}, {} records, seed {}, grid {}x{}",
@@ -921,7 +961,7 @@ fn load_policy(path: &std::path::Path, model: ModelKind) -> Result<ActFn> {
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<()> {
-    let file = open_scenarios(&a.scenarios, a.profile)?;
+    let file = open_scenarios(&a.scenarios, rules(a.profile, a.file_preset))?;
     let (model, profile) = (file.header().model, a.profile.profile);
     let act = load_policy(&a.actor, model)?;
     let mut records = file.read_all()?;
@@ -976,7 +1016,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
 
 fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     use veer_train::quantize;
-    let file = open_scenarios(&a.calibrate, a.profile)?;
+    let file = open_scenarios(&a.calibrate, rules(a.profile, a.file_preset))?;
     let (model, profile) = (file.header().model, a.profile.profile);
     let mut actor = read_actor(&a.actor, Some(model))?;
     if actor.model.is_empty() {

@@ -118,6 +118,18 @@ pub enum FormatError {
         /// What the file holds.
         found: RiskProfile,
     },
+    /// A header value that CR depends on differs from the model's preset in force.
+    #[error("{field} is {file} in the file but {preset} in the `{model}` preset in force: its CR values were computed under other rules (rebuild the file with this build, or pass --accept-file-preset to use it anyway)")]
+    PresetMismatch {
+        /// The model.
+        model: ModelKind,
+        /// The header field that differs.
+        field: &'static str,
+        /// Its value in the file.
+        file: String,
+        /// The preset's value.
+        preset: String,
+    },
     /// A record size other than [`RECORD_LEN`].
     #[error("record size {0} in header, this build reads {RECORD_LEN}")]
     BadRecordSize(u16),
@@ -177,6 +189,28 @@ impl From<FileError> for FormatError {
                 index,
                 reason: e.to_string(),
             },
+        }
+    }
+}
+
+/// What a reader holds a file's header to, beyond its layout: the risk profile in force (always
+/// checked: a file is never read under another profile than its own) and whether the preset
+/// values CR depends on (Δt, t_lim, R_coll, the u₀, r₀ and obstacle-speed ranges) must equal the
+/// model's preset in force. A `RiskProfile` converts to the strict rules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReadRules {
+    /// The risk profile in force.
+    pub profile: RiskProfile,
+    /// Accept a file whose preset values differ from the preset in force
+    /// (`--accept-file-preset`); the profile is still checked.
+    pub accept_file_preset: bool,
+}
+
+impl From<RiskProfile> for ReadRules {
+    fn from(profile: RiskProfile) -> Self {
+        ReadRules {
+            profile,
+            accept_file_preset: false,
         }
     }
 }
@@ -264,6 +298,36 @@ impl Header {
                 expected: profile,
                 found: self.profile,
             })
+        }
+    }
+
+    /// Checks the header against `rules`: the profile ([`FormatError::ProfileMismatch`]), then,
+    /// unless the rules accept the file's preset, every preset value CR depends on against the
+    /// model's preset in force ([`FormatError::PresetMismatch`], naming the first that differs),
+    /// so that nothing trains or evaluates on CR values computed under other rules.
+    pub fn check_rules(&self, rules: ReadRules) -> Result<(), FormatError> {
+        self.expect_profile(rules.profile)?;
+        if rules.accept_file_preset {
+            return Ok(());
+        }
+        // The header this build would write for the same file: only preset fields can differ.
+        let mut want = Header::new(
+            self.kind,
+            self.model,
+            rules.profile,
+            self.grid(),
+            self.seed,
+            self.count,
+        );
+        want.generator = self.generator;
+        match self.first_difference(&want) {
+            None => Ok(()),
+            Some((field, file, preset)) => Err(FormatError::PresetMismatch {
+                model: self.model,
+                field,
+                file,
+                preset,
+            }),
         }
     }
 

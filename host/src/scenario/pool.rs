@@ -9,7 +9,7 @@
 //! written in index order in batches of whole chunks; the file is flushed and fsynced after each
 //! batch, so a crash loses at most the batch in flight.
 
-use super::format::{FileKind, FormatError, Header, Record, HEADER_LEN, RECORD_LEN};
+use super::format::{FileKind, FormatError, Header, ReadRules, Record, HEADER_LEN, RECORD_LEN};
 use super::generator::Generator;
 use crate::model::ModelKind;
 use crate::with_model;
@@ -281,16 +281,15 @@ impl ScenarioFile {
         })
     }
 
-    /// Opens a file and checks its kind, model and risk profile (the profile always: a file is
-    /// never read under another profile than its own).
+    /// Opens a file and checks its kind, model, risk profile and preset values
+    /// ([`Header::check_rules`]; a `RiskProfile` is the strict rules).
     pub fn open_expecting(
         path: &Path,
         kind: Option<FileKind>,
         model: Option<ModelKind>,
-        profile: RiskProfile,
+        rules: impl Into<ReadRules>,
     ) -> Result<Self, FormatError> {
         let f = Self::open(path)?;
-        f.header.expect_profile(profile)?;
         if let Some(k) = kind {
             if f.header.kind != k {
                 return Err(FormatError::WrongKind {
@@ -307,6 +306,7 @@ impl ScenarioFile {
                 });
             }
         }
+        f.header.check_rules(rules.into())?;
         Ok(f)
     }
 
