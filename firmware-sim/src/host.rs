@@ -6,10 +6,10 @@
 //! re-implemented here. Every output is written atomically (a temporary file beside the target,
 //! renamed when complete), and every input is checked before the first output is written.
 
+use crate::batch;
 use crate::closed_loop::{self, AnyActor, ControlStep, RunResult};
 use crate::embedded;
 use crate::sensor::{NoiseError, SensorNoise};
-use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -20,6 +20,7 @@ use veer_core::policy::Policy;
 use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::Grid;
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
+use veer_host::eval::Summary;
 use veer_host::model::ModelKind;
 #[cfg(feature = "plot")]
 use veer_host::plot::PlotError;
@@ -258,19 +259,12 @@ impl ScenarioSet {
         if records.is_empty() {
             return Err(SimError::NoScenarios(source.path()));
         }
-        let scenarios = records
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                r.scenario().map_err(|e| SimError::Scenarios {
-                    path: source.path(),
-                    error: FormatError::BadRecord {
-                        index: i as u64,
-                        reason: e.to_string(),
-                    },
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        let scenarios = veer_host::scenario::format::scenarios(&records).map_err(|error| {
+            SimError::Scenarios {
+                path: source.path(),
+                error,
+            }
+        })?;
         Ok(ScenarioSet {
             source,
             model,
@@ -387,21 +381,16 @@ fn run_model<P: Policy + Sync + Copy, D: Dynamics + Clone + Sync>(
 ) -> Result<(Vec<RunResult>, Vec<String>), SimError> {
     let controller =
         Controller::new(policy, model).map_err(|error| SimError::Episode { index: 0, error })?;
-    let out: Vec<(RunResult, String)> = scenarios
-        .par_iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let mut text = String::new();
-            let r = closed_loop::run(&controller, s, noise, seed, i as u64, |step| {
-                if let Some(f) = trace {
-                    f.row(&mut text, i, step);
-                }
-            })
-            .map_err(|error| SimError::Episode { index: i, error })?;
-            Ok((r, text))
-        })
-        .collect::<Result<_, SimError>>()?;
-    Ok(out.into_iter().unzip())
+    let runs = batch::run_all(&controller, scenarios, noise, seed, |i, step, text| {
+        if let Some(f) = trace {
+            f.row(text, i, step);
+        }
+    })
+    .map_err(|e| SimError::Episode {
+        index: e.index,
+        error: e.error,
+    })?;
+    Ok(runs.into_iter().unzip())
 }
 
 /// One scenario's true trajectory (one row per control step and the end), for the plots.
@@ -433,83 +422,9 @@ pub fn trajectory(
     Ok((r, rows))
 }
 
-/// Successes per group.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Tally {
-    /// Scenarios.
-    pub count: usize,
-    /// Successes (passed or time cap).
-    pub successes: usize,
-    /// Sum of the minimum distances, m.
-    pub sum_min_distance: f64,
-    /// Least minimum distance, m.
-    pub min_min_distance: f64,
-}
-
-impl Tally {
-    fn add(&mut self, r: &RunResult) {
-        if self.count == 0 {
-            self.min_min_distance = f64::INFINITY;
-        }
-        self.count += 1;
-        self.successes += usize::from(r.outcome.is_success());
-        self.sum_min_distance += f64::from(r.min_distance);
-        self.min_min_distance = self.min_min_distance.min(f64::from(r.min_distance));
-    }
-
-    /// Success ratio (NaN when empty).
-    pub fn ratio(&self) -> f64 {
-        self.successes as f64 / self.count as f64
-    }
-}
-
-/// Overall and per-N_obst tallies.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Summary {
-    /// All scenarios.
-    pub all: Tally,
-    /// Per N_obst − 1.
-    pub per_n: [Tally; MAX_OBSTACLES],
-}
-
-impl Summary {
-    /// Tallies `results` of `set`'s scenarios (same order).
-    pub fn new(set: &ScenarioSet, results: &[RunResult]) -> Self {
-        let mut s = Summary::default();
-        for (r, sc) in results.iter().zip(&set.scenarios) {
-            s.all.add(r);
-            let n = sc.obstacles().len().clamp(1, MAX_OBSTACLES);
-            s.per_n[n - 1].add(r);
-        }
-        s
-    }
-
-    /// The table: success ratio and minimum distances, overall and per N_obst.
-    pub fn table(&self) -> String {
-        let mut out = format!(
-            "{:<12} {:>6} {:>9} {:>8} {:>10} {:>10}\n",
-            "group", "n", "successes", "ratio", "mean dmin", "min dmin"
-        );
-        let mut row = |name: &str, t: &Tally| {
-            if t.count > 0 {
-                let _ = writeln!(
-                    out,
-                    "{:<12} {:>6} {:>9} {:>8.4} {:>10.3} {:>10.3}",
-                    name,
-                    t.count,
-                    t.successes,
-                    t.ratio(),
-                    t.sum_min_distance / t.count as f64,
-                    t.min_min_distance
-                );
-            }
-        };
-        row("all", &self.all);
-        for (n, t) in self.per_n.iter().enumerate() {
-            row(&format!("N_obst = {}", n + 1), t);
-        }
-        out
-    }
+/// The summary of `results` of `set` (same order): overall, per N_obst, per CR bin.
+pub fn summary(set: &ScenarioSet, results: &[RunResult]) -> Summary {
+    batch::summary(&set.records, results, set.cells)
 }
 
 /// The outcome as the tables write it.
@@ -710,7 +625,7 @@ pub fn parse_grid(s: &str) -> Result<Vec<f32>, String> {
 }
 
 /// One point of a sweep.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
     /// The noise model.
     pub kind: NoiseKind,
@@ -743,13 +658,13 @@ pub fn sweep(
     for &kind in kinds {
         for &value in values {
             let noise = kind.noise(&preset, value)?;
-            let summary = match (noise.is_none(), noiseless) {
-                (true, Some(s)) => s,
+            let summary = match (noise.is_none(), &noiseless) {
+                (true, Some(s)) => s.clone(),
                 _ => {
                     let (results, _) = run_set(actor, set, &noise, seed, None)?;
-                    let s = Summary::new(set, &results);
+                    let s = summary(set, &results);
                     if noise.is_none() {
-                        noiseless = Some(s);
+                        noiseless = Some(s.clone());
                     }
                     s
                 }
@@ -778,9 +693,9 @@ pub fn sweep_csv(points: &[SweepPoint]) -> String {
             "{},{},{},{},{:.4}",
             p.kind.name(),
             p.value,
-            s.all.count,
-            s.all.successes,
-            s.all.ratio()
+            s.overall.count,
+            s.overall.successes,
+            s.overall.ratio()
         );
         for t in &s.per_n {
             if t.count > 0 {
@@ -806,7 +721,7 @@ pub fn sweep_table(kinds: &[NoiseKind], values: &[f32], points: &[SweepPoint]) -
         for &k in kinds {
             match points.iter().find(|p| p.kind == k && p.value == v) {
                 Some(p) => {
-                    let _ = write!(out, " {:>15.4}", p.summary.all.ratio());
+                    let _ = write!(out, " {:>15.4}", p.summary.overall.ratio());
                 }
                 None => {
                     let _ = write!(out, " {:>15}", "");
@@ -826,7 +741,7 @@ pub fn sweep_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<(),
         let pts: Vec<(f64, f64)> = points
             .iter()
             .filter(|p| p.kind == k)
-            .map(|p| (f64::from(p.value), p.summary.all.ratio()))
+            .map(|p| (f64::from(p.value), p.summary.overall.ratio()))
             .collect();
         if !pts.is_empty() {
             let label = match k {

@@ -15,6 +15,8 @@
 //!   sensors, one line each), printed by the firmware's `closedloop` and `veer-sim firmware-lines`.
 //!
 //! With the default `std` feature:
+//! - [`batch`]: scenario sets through the closed loop on threads, and their summary: the one
+//!   evaluator of veer-train and veer-sim.
 //! - [`host`]: actor and scenario files (through veer-host's readers), batches on threads,
 //!   summaries, traces, noise sweeps, plots; the `veer-sim` CLI (`run`, `sweep`, `maneuver`).
 //! - [`maneuver`]: open-loop runs and the standard ship maneuvering tests.
@@ -30,6 +32,8 @@ pub mod lines;
 pub mod rng;
 pub mod sensor;
 
+#[cfg(feature = "std")]
+pub mod batch;
 #[cfg(feature = "std")]
 pub mod host;
 #[cfg(feature = "std")]

@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
 use veer_host::scenario::format::ReadRules;
-use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, Summary, TraceFormat};
+use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
 use veer_sim::maneuver::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
 
@@ -361,10 +361,10 @@ fn default_cmd() -> Result<(), SimError> {
     let set = ScenarioSet::embedded()?;
     host::check_pair(&actor, &set)?;
     let (results, _) = host::run_set(&actor, &set, &SensorNoise::NONE, 0, None)?;
-    let summary = Summary::new(&set, &results);
+    let summary = host::summary(&set, &results);
     println!("{}; no noise", describe(&actor, &set));
     print!("{}", summary.table());
-    println!("success ratio: {:.4}", summary.all.ratio());
+    println!("success ratio: {:.4}", summary.overall.ratio());
     Ok(())
 }
 
@@ -456,7 +456,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
     }
     let seed = a.inputs.seed;
     let (results, traces) = host::run_set(&actor, &set, &noise, seed, trace)?;
-    let summary = Summary::new(&set, &results);
+    let summary = host::summary(&set, &results);
     println!("{}; {label}, seed {seed}", describe(&actor, &set));
     if a.per_scenario {
         print!("{}", host::scenarios_table(&set, &results));
@@ -502,7 +502,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
             println!("wrote {}", path.display());
         }
     }
-    println!("success ratio: {:.4}", summary.all.ratio());
+    println!("success ratio: {:.4}", summary.overall.ratio());
     Ok(())
 }
 
@@ -518,7 +518,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
             "{} {}: success ratio {:.4}",
             p.kind.name(),
             p.value,
-            p.summary.all.ratio()
+            p.summary.overall.ratio()
         )
     })?;
     print!("{}", host::sweep_table(&kinds, &values, &points));

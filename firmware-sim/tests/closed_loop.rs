@@ -72,7 +72,7 @@ fn a_scenario_reproduces_alone() {
 }
 
 #[test]
-fn zero_noise_is_the_noiseless_loop_and_veer_train_eval() {
+fn zero_noise_is_the_noiseless_loop_and_a_direct_episode_loop() {
     let set = scenarios(60);
     let bytes = common::f32_actor(9);
     let actor = actor_file(bytes.clone());
@@ -87,22 +87,30 @@ fn zero_noise_is_the_noiseless_loop_and_veer_train_eval() {
             assert_eq!(t, clean_trace, "{kind:?} at 0: trace");
         }
     }
-    // veer-train's evaluation: its own loop over veer-core's Episode and the f32 forward pass.
+    // A second loop, written here: veer-core's Episode and its own observation, the f32 forward
+    // pass, no Controller and no sensor (what veer-train's evaluator did before it became this
+    // closed loop).
     let policy = Actor::from_bytes(&bytes).unwrap();
-    let act = |obs: &[f32]| {
-        let mut y = [0.0f32; 2];
-        policy.forward(obs, &mut y).unwrap();
-        y
+    let direct = |scenario: &veer_core::scenario::Scenario| {
+        let mut episode = veer_core::episode::Episode::new(PointMass::default(), scenario);
+        let mut obs = episode.observation().unwrap();
+        loop {
+            let mut y = [0.0f32; 2];
+            policy.forward(obs.as_slice(), &mut y).unwrap();
+            let step = episode
+                .step(veer_core::state::Action::new(y[0], y[1]).unwrap())
+                .unwrap();
+            obs = step.observation;
+            if let Some(outcome) = step.outcome {
+                return (outcome, step.min_distance, step.time);
+            }
+        }
     };
     let mut outcomes = [0usize; 2];
-    for (rec, mine) in set.records.iter().zip(&clean) {
-        let theirs = veer_host::eval::run_episode(&PointMass::default(), rec, &act, None).unwrap();
+    for (scenario, mine) in set.scenarios.iter().zip(&clean) {
+        let theirs = direct(scenario);
         assert_eq!(
-            (
-                theirs.outcome,
-                theirs.min_distance.to_bits(),
-                theirs.time.to_bits()
-            ),
+            (theirs.0, theirs.1.to_bits(), theirs.2.to_bits()),
             (
                 mine.outcome,
                 mine.min_distance.to_bits(),

@@ -6,10 +6,13 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use veer_core::baseline::BoxRules;
+use veer_core::controller::Controller;
+use veer_core::policy::Policy as _;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
+use veer_host::eval::TraceRow;
 use veer_host::model::{parse_profile, ModelKind};
-use veer_host::scenario::format::{FileKind, Header, ReadRules};
+use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules};
 use veer_host::scenario::gof::chi_square;
 use veer_host::scenario::jsonl::{self, JsonScenario};
 use veer_host::scenario::pool::{
@@ -18,6 +21,8 @@ use veer_host::scenario::pool::{
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
 use veer_host::scenario::stats::CrHistogram;
 use veer_host::scenario::validation;
+use veer_sim::closed_loop::AnyActor;
+use veer_sim::sensor::SensorNoise;
 use veer_train::baseline::box_stats;
 #[cfg(feature = "onnx")]
 use veer_train::export::onnx;
@@ -910,67 +915,60 @@ fn read_actor(path: &std::path::Path, model: Option<ModelKind>) -> Result<ActorP
     }
 }
 
-/// A loaded actor, f32 (VEERACTR or ONNX) or int8 (VEERQACT), as the closure evaluation runs.
-type ActFn = Box<dyn Fn(&[f32]) -> [f32; 2] + Sync>;
-
-/// Loads the actor at `path` for `model`'s scenarios, checking its model name and input length.
-fn load_policy(path: &std::path::Path, model: ModelKind) -> Result<ActFn> {
-    use veer_core::policy::{actor::Actor, quantized::QuantizedActor, Policy};
+/// The actor at `path` as veer-core actor bytes (`VEERACTR` or `VEERQACT`; an ONNX model becomes
+/// `VEERACTR`), checked to parse and to fit `model`'s observations.
+fn actor_bytes(path: &std::path::Path, model: ModelKind) -> Result<Vec<u8>> {
     let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
-    let check = |name: &str, inputs: usize| -> Result<()> {
-        if !name.is_empty() && name != model.name() {
-            bail!(
-                "{}: the actor is for {name:?}, the scenarios for {}",
-                path.display(),
-                model.name()
-            );
-        }
-        if inputs != obs_len {
-            bail!(
-                "{}: the actor takes {inputs} inputs, {} observations have {obs_len}",
-                path.display(),
-                model.name()
-            );
-        }
-        Ok(())
+    let bytes = if raw.starts_with(&veer_core::policy::quantized::MAGIC)
+        || raw.starts_with(&veer_core::policy::weights::MAGIC)
+    {
+        raw
+    } else {
+        read_actor(path, Some(model))?.to_weights_file()?
     };
-    // The process evaluates one actor and exits: leaking its bytes gives the zero-copy actors the
-    // 'static lifetime a boxed closure wants.
-    if raw.starts_with(&veer_core::policy::quantized::MAGIC) {
-        let bytes: &'static [u8] = Box::leak(raw.into_boxed_slice());
-        let q = QuantizedActor::from_bytes(bytes)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        check(q.weights().model(), q.input_len())?;
-        // Observations come from veer-core and the shape was checked: forward cannot fail.
-        return Ok(Box::new(move |obs: &[f32]| {
-            let mut y = [0.0f32; 2];
-            let _ = q.forward(obs, &mut y);
-            y
-        }));
+    let actor =
+        AnyActor::from_bytes(&bytes).with_context(|| format!("reading {}", path.display()))?;
+    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
+    let name = actor.model();
+    if !name.is_empty() && name != model.name() {
+        bail!(
+            "{}: the actor is for {name:?}, the scenarios for {}",
+            path.display(),
+            model.name()
+        );
     }
-    let actor = read_actor(path, Some(model))?;
-    check(&actor.model, usize::from(actor.widths[0]))?;
-    let bytes: &'static [u8] = Box::leak(actor.to_weights_file()?.into_boxed_slice());
-    let f = Actor::from_bytes(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(Box::new(move |obs: &[f32]| {
-        let mut y = [0.0f32; 2];
-        let _ = f.forward(obs, &mut y);
-        y
-    }))
+    if actor.input_len() != obs_len {
+        bail!(
+            "{}: the actor takes {} inputs, {} observations have {obs_len}",
+            path.display(),
+            actor.input_len(),
+            model.name()
+        );
+    }
+    Ok(bytes)
+}
+
+/// The parsed actor of bytes [`actor_bytes`] checked.
+fn any_actor(bytes: &[u8]) -> Result<AnyActor<'_>> {
+    Ok(AnyActor::from_bytes(bytes)?)
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<()> {
     let file = open_scenarios(&a.scenarios, rules(a.profile, a.file_preset))?;
     let (model, profile) = (file.header().model, a.profile.profile);
-    let act = load_policy(&a.actor, model)?;
+    let bytes = actor_bytes(&a.actor, model)?;
+    let actor = any_actor(&bytes)?;
     let mut records = file.read_all()?;
     if let Some(n) = a.limit {
         records.truncate(n);
     }
+    let scenarios = scenario_format::scenarios(&records)?;
     let cells = file.header().cells();
-    let summary = veer_host::with_model!(model, profile, |m| veer_host::eval::evaluate(
-        &m, &records, cells, &act
+    let summary = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
+        &Controller::new(actor, m)?,
+        &records,
+        &scenarios,
+        cells
     ))?;
     println!(
         "{} scenarios of {} ({})",
@@ -987,13 +985,19 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
                 .unwrap_or_default()
         });
         std::fs::create_dir_all(&dir)?;
-        for (i, r) in records.iter().take(a.plot).enumerate() {
+        for (i, (r, scenario)) in records.iter().zip(&scenarios).take(a.plot).enumerate() {
             let mut trace = Vec::new();
-            let res = veer_host::with_model!(model, profile, |m| veer_host::eval::run_episode(
-                &m,
-                r,
-                &act,
-                Some(&mut trace)
+            let res = veer_host::with_model!(model, profile, |m| veer_sim::closed_loop::run(
+                &Controller::new(actor, m)?,
+                scenario,
+                &SensorNoise::NONE,
+                0,
+                i as u64,
+                |s| trace.push(TraceRow {
+                    t: s.time,
+                    agent: *s.agent,
+                    obstacles: s.obstacles.to_vec(),
+                })
             ))?;
             let path = dir.join(format!("trajectory-{i:04}.png"));
             let title = format!(
@@ -1023,17 +1027,14 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         actor.model = model.name().into();
     }
     let f32_bytes = actor.to_weights_file()?;
-    let f32_policy = load_policy(&a.actor, model)?;
+    let f32_actor = any_actor(&f32_bytes)?;
     let mut records = file.read_all()?;
     if let Some(n) = a.limit {
         records.truncate(n);
     }
-    let n_in = usize::from(actor.widths[0]);
+    let scenarios = scenario_format::scenarios(&records)?;
     let calibration = veer_host::with_model!(model, profile, |m| quantize::collect_observations(
-        &m,
-        &records,
-        n_in,
-        &f32_policy
+        &m, &scenarios, &f32_actor
     ))?;
     if quantize::on_int8_grid(&actor) {
         println!(
@@ -1054,11 +1055,14 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         "|a_int8 - a_f32| over the calibration observations: max {:.5}, mean {:.6}",
         acc.max_abs, acc.mean_abs
     );
-    let q8_policy = load_policy(&a.out, model)?;
+    let q8_actor = any_actor(&q8)?;
     let cells = file.header().cells();
-    for (name, p) in [("f32", &f32_policy), ("int8", &q8_policy)] {
-        let s = veer_host::with_model!(model, profile, |m| veer_host::eval::evaluate(
-            &m, &records, cells, p
+    for (name, p) in [("f32", f32_actor), ("int8", q8_actor)] {
+        let s = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
+            &Controller::new(p, m)?,
+            &records,
+            &scenarios,
+            cells
         ))?;
         println!(
             "success on {}: {name} {:.4}",

@@ -31,12 +31,14 @@
 
 use crate::export::ActorParams;
 use anyhow::{bail, Result};
-use rayon::prelude::*;
+use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
+use veer_core::observation::Observation;
 use veer_core::observation::FEATURE_BOUND;
 use veer_core::policy::quantized::{self, LayerParams, QuantizedActor, ACT_MAX, HIDDEN_ZERO_POINT};
-use veer_host::eval::run_episode;
-use veer_host::scenario::format::Record;
+use veer_core::policy::Policy;
+use veer_core::scenario::Scenario;
+use veer_sim::sensor::SensorNoise;
 
 /// Calibration observations, row-major (`len / n_in` observations of `n_in` features).
 #[derive(Debug, Clone, PartialEq)]
@@ -69,29 +71,34 @@ impl Observations {
     }
 }
 
-/// Runs every record to its end under `policy` and returns every observation the policy saw, in
-/// scenario order then step order (deterministic whatever the thread count).
-pub fn collect_observations<D: Dynamics + Clone + Sync>(
+/// Plays every scenario to its end under `policy` (veer's closed loop, no noise) and returns
+/// every observation the policy saw, in scenario order then step order (deterministic whatever
+/// the thread count).
+pub fn collect_observations<P: Policy + Sync, D: Dynamics + Clone + Sync>(
     model: &D,
-    records: &[Record],
-    n_in: usize,
-    policy: &(impl Fn(&[f32]) -> [f32; 2] + Sync),
+    scenarios: &[Scenario],
+    policy: &P,
 ) -> Result<Observations> {
-    let per: Vec<Vec<f32>> = records
-        .par_iter()
-        .map(|r| {
-            let seen = std::cell::RefCell::new(Vec::new());
-            let recording = |obs: &[f32]| {
-                seen.borrow_mut().extend_from_slice(obs);
-                policy(obs)
-            };
-            run_episode(model, r, &recording, None)?;
-            Ok(seen.into_inner())
-        })
-        .collect::<Result<_>>()?;
+    let controller = Controller::new(policy, model.clone())?;
+    let preset = *model.preset();
+    // Without noise the controller's input is the observation of the true own state among the
+    // measured (= true) obstacles (`Controller::action`): rebuilt here from what the loop shows.
+    let runs = veer_sim::batch::run_all(
+        &controller,
+        scenarios,
+        &SensorNoise::NONE,
+        0,
+        |_, step, seen: &mut Vec<f32>| {
+            if step.action.is_some() {
+                if let Ok(obs) = Observation::build(&preset, step.agent, step.measured) {
+                    seen.extend_from_slice(obs.as_slice());
+                }
+            }
+        },
+    )?;
     Ok(Observations {
-        n_in,
-        values: per.concat(),
+        n_in: policy.input_len(),
+        values: runs.into_iter().flat_map(|(_, seen)| seen).collect(),
     })
 }
 

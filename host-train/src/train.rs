@@ -28,11 +28,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use veer_core::baseline::{BoxEpisode, BoxRules};
+use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::Episode;
 use veer_core::preset::RiskProfile;
 use veer_core::state::Action;
-use veer_host::eval::{evaluate, Summary, CR_BINS};
+use veer_host::eval::CR_BINS;
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{write_atomically, ScenarioFile};
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
@@ -509,9 +510,13 @@ fn validate<D: Dynamics + Clone + Sync>(
     cells: u32,
     p: &Progress,
 ) -> Result<MetricsRow> {
-    let s: Summary = evaluate(model, validation.records(), cells, &|obs: &[f32]| {
-        td3.act(obs)
-    })?;
+    let controller = Controller::new(td3, model.clone())?;
+    let s = veer_sim::batch::evaluate(
+        &controller,
+        validation.records(),
+        validation.scenarios(),
+        cells,
+    )?;
     let mean = |sum: f64, n: u64| if n == 0 { f64::NAN } else { sum / n as f64 };
     Ok(MetricsRow {
         step: p.step,

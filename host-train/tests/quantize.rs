@@ -2,11 +2,13 @@
 //! parents, and the quantizer on a well-conditioned actor against the accuracy targets.
 
 use std::path::Path;
+use veer_core::controller::Controller;
 use veer_core::dynamics::{Bicycle, Dynamics, Kvlcc2, PointMass};
 use veer_core::policy::actor::Actor;
 use veer_core::policy::quantized::QuantizedActor;
-use veer_host::eval::evaluate;
+use veer_host::scenario::format::scenarios;
 use veer_host::scenario::pool::ScenarioFile;
+use veer_sim::batch::evaluate;
 use veer_train::export::ActorParams;
 use veer_train::quantize::{accuracy, collect_observations, quantize};
 
@@ -14,15 +16,6 @@ fn data(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../data")
         .join(name)
-}
-
-fn f32_policy(bytes: &[u8]) -> impl Fn(&[f32]) -> [f32; 2] + Sync + '_ {
-    let a = Actor::from_bytes(bytes).unwrap();
-    move |obs: &[f32]| {
-        let mut y = [0.0; 2];
-        a.forward(obs, &mut y).unwrap();
-        y
-    }
 }
 
 #[test]
@@ -39,9 +32,9 @@ fn shipped<D: Dynamics + Clone + Sync>(model: D) {
     let q8_shipped = std::fs::read(data(&format!("{name}.actor.q8"))).unwrap();
     let file = ScenarioFile::open(&data(&format!("{name}.val"))).unwrap();
     let records = file.read_all().unwrap();
-    let policy = f32_policy(&f32_bytes);
-    let n_in = veer_core::observation::Observation::len_for(model.preset());
-    let obs = collect_observations(&model, &records, n_in, &policy).unwrap();
+    let scenarios = scenarios(&records).unwrap();
+    let policy = Actor::from_bytes(&f32_bytes).unwrap();
+    let obs = collect_observations(&model, &scenarios, &policy).unwrap();
     assert!(obs.len() >= 10_000, "{name}: {} observations", obs.len());
 
     // Deterministic: today's quantizer reproduces the committed file byte for byte.
@@ -67,15 +60,12 @@ fn shipped<D: Dynamics + Clone + Sync>(model: D) {
     assert!(acc.mean_abs <= 0.005, "{name}: mean {}", acc.mean_abs);
 
     // Validation success within 1 percentage point of the parent.
-    let q = QuantizedActor::from_bytes(&q8).unwrap();
-    let int8 = |o: &[f32]| {
-        let mut y = [0.0; 2];
-        q.forward(o, &mut y).unwrap();
-        y
-    };
+    let int8 = QuantizedActor::from_bytes(&q8).unwrap();
     let cells = file.header().cells();
-    let s32 = evaluate(&model, &records, cells, &policy).unwrap();
-    let s8 = evaluate(&model, &records, cells, &int8).unwrap();
+    let c32 = Controller::new(policy, model.clone()).unwrap();
+    let c8 = Controller::new(int8, model.clone()).unwrap();
+    let s32 = evaluate(&c32, &records, &scenarios, cells).unwrap();
+    let s8 = evaluate(&c8, &records, &scenarios, cells).unwrap();
     let (a, b) = (s32.overall.ratio(), s8.overall.ratio());
     eprintln!("{name} validation success: f32 {a}, int8 {b}");
     assert!((a - b).abs() <= 0.01, "{name}: f32 {a} vs int8 {b}");
@@ -106,13 +96,13 @@ fn quantizer_meets_the_accuracy_targets_on_a_well_conditioned_actor() {
     };
     let f32_bytes = actor.to_weights_file().unwrap();
     let file = ScenarioFile::open(&data("point-mass.val")).unwrap();
-    let records = file.read_all().unwrap();
-    let policy = f32_policy(&f32_bytes);
-    let obs = collect_observations(&PointMass::default(), &records[..600], 20, &policy).unwrap();
+    let scenarios = scenarios(&file.read_all().unwrap()).unwrap();
+    let policy = Actor::from_bytes(&f32_bytes).unwrap();
+    let obs = collect_observations(&PointMass::default(), &scenarios[..600], &policy).unwrap();
     let q8 = quantize(&actor, &obs).unwrap();
     // Held-out observations: other validation episodes than the calibration ones.
     let held_out =
-        collect_observations(&PointMass::default(), &records[1400..], 20, &policy).unwrap();
+        collect_observations(&PointMass::default(), &scenarios[1400..], &policy).unwrap();
     let acc = accuracy(&f32_bytes, &q8, &held_out).unwrap();
     eprintln!("well-conditioned actor, held-out observations: {acc:?}");
     assert!(acc.count >= 10_000, "{}", acc.count);

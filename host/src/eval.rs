@@ -1,17 +1,12 @@
-//! Evaluation of a policy on a scenario set: success ratio and minimum-distance statistics,
-//! overall, per N_obst and per CR bin. The validation during training and `veer-train eval` both
-//! run this.
-//!
-//! Each scenario is one veer-core [`Episode`] under the deterministic policy, to its end
-//! (collision, passed or the 4·t_lim cap; the cap counts as a success, SPEC §6). Scenarios run in
-//! parallel (rayon); the result does not depend on the number of threads.
+//! The summary of an evaluation: success ratio and minimum-distance statistics, overall, per
+//! N_obst and per CR bin. veer has one evaluator, veer-sim's closed loop (`veer_sim::batch`,
+//! without noise for validation and `veer-train eval`); this module is the one summary of its
+//! results, which `veer-train eval`, the validation during training and `veer-sim run` print.
 
 use crate::scenario::format::Record;
-use rayon::prelude::*;
-use veer_core::dynamics::Dynamics;
-use veer_core::episode::{Episode, Outcome};
+use veer_core::episode::Outcome;
 use veer_core::obstacle::Obstacle;
-use veer_core::state::{Action, State};
+use veer_core::state::State;
 
 /// CR bin edges: (0, 0.2], (0.2, 0.4], (0.4, 0.6], (0.6, 0.8], (0.8, 1]; CR = 0 falls in the first.
 pub const CR_BINS: [&str; 5] = ["(0,0.2]", "(0.2,0.4]", "(0.4,0.6]", "(0.6,0.8]", "(0.8,1]"];
@@ -24,7 +19,7 @@ pub fn cr_bin(hits: u16, cells: u32) -> usize {
     ((cr * 5.0).ceil() as usize).clamp(1, 5) - 1
 }
 
-/// How one scenario went.
+/// How one scenario went, with the record's N_obst and CR.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeResult {
     /// The outcome.
@@ -39,6 +34,19 @@ pub struct EpisodeResult {
     pub hits: u16,
 }
 
+impl EpisodeResult {
+    /// The result of `record`'s episode: its outcome, least distance and length.
+    pub fn of(record: &Record, outcome: Outcome, min_distance: f32, time: f32) -> Self {
+        EpisodeResult {
+            outcome,
+            min_distance,
+            time,
+            n_obst: record.n_obst,
+            hits: record.hits,
+        }
+    }
+}
+
 /// A trajectory sample for plots: time, agent state, obstacles.
 #[derive(Debug, Clone)]
 pub struct TraceRow {
@@ -48,49 +56,6 @@ pub struct TraceRow {
     pub agent: State,
     /// The obstacles at `t`.
     pub obstacles: Vec<Obstacle>,
-}
-
-/// Runs `record` to its end under `policy`; with `trace`, records every control step.
-pub fn run_episode<D: Dynamics + Clone>(
-    model: &D,
-    record: &Record,
-    policy: &(impl Fn(&[f32]) -> [f32; 2] + ?Sized),
-    mut trace: Option<&mut Vec<TraceRow>>,
-) -> anyhow::Result<EpisodeResult> {
-    let scenario = record
-        .scenario()
-        .map_err(|e| anyhow::anyhow!("invalid scenario: {e}"))?;
-    let mut episode = Episode::new(model.clone(), &scenario);
-    let mut obs = episode.observation().map_err(|e| anyhow::anyhow!("{e}"))?;
-    loop {
-        if let Some(t) = trace.as_deref_mut() {
-            t.push(TraceRow {
-                t: episode.time(),
-                agent: *episode.agent(),
-                obstacles: episode.obstacles().to_vec(),
-            });
-        }
-        let [au, ar] = policy(obs.as_slice());
-        let action = Action::new(au, ar).map_err(|e| anyhow::anyhow!("policy output: {e}"))?;
-        let step = episode.step(action).map_err(|e| anyhow::anyhow!("{e}"))?;
-        obs = step.observation;
-        if let Some(outcome) = step.outcome {
-            if let Some(t) = trace {
-                t.push(TraceRow {
-                    t: episode.time(),
-                    agent: *episode.agent(),
-                    obstacles: episode.obstacles().to_vec(),
-                });
-            }
-            return Ok(EpisodeResult {
-                outcome,
-                min_distance: step.min_distance,
-                time: step.time,
-                n_obst: record.n_obst,
-                hits: record.hits,
-            });
-        }
-    }
 }
 
 /// Successes out of a count, with minimum-distance statistics.
@@ -152,43 +117,36 @@ pub struct Summary {
     pub results: Vec<EpisodeResult>,
 }
 
-/// Evaluates `policy` on every record (grid of `cells` for the CR bins).
-pub fn evaluate<D: Dynamics + Clone + Sync>(
-    model: &D,
-    records: &[Record],
-    cells: u32,
-    policy: &(impl Fn(&[f32]) -> [f32; 2] + Sync),
-) -> anyhow::Result<Summary> {
-    let results: Vec<EpisodeResult> = records
-        .par_iter()
-        .map(|r| run_episode(model, r, policy, None))
-        .collect::<anyhow::Result<_>>()?;
-    let mut s = Summary::default();
-    for r in &results {
-        s.overall.add(r);
-        s.per_n[usize::from(r.n_obst.clamp(1, 3)) - 1].add(r);
-        s.per_bin[cr_bin(r.hits, cells)].add(r);
-    }
-    s.overall.finish();
-    s.per_n.iter_mut().for_each(Group::finish);
-    s.per_bin.iter_mut().for_each(Group::finish);
-    s.results = results;
-    Ok(s)
-}
-
 impl Summary {
-    /// A plain-text table: success ratio, count and minimum-distance statistics per group.
+    /// The summary of `results` (in record order; the CR bins on a grid of `cells`).
+    pub fn new(results: Vec<EpisodeResult>, cells: u32) -> Self {
+        let mut s = Summary::default();
+        for r in &results {
+            s.overall.add(r);
+            s.per_n[usize::from(r.n_obst.clamp(1, 3)) - 1].add(r);
+            s.per_bin[cr_bin(r.hits, cells)].add(r);
+        }
+        s.overall.finish();
+        s.per_n.iter_mut().for_each(Group::finish);
+        s.per_bin.iter_mut().for_each(Group::finish);
+        s.results = results;
+        s
+    }
+
+    /// A plain-text table: count, successes, success ratio and minimum-distance statistics per
+    /// group (groups without scenarios are left out).
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<14} {:>6} {:>8} {:>10} {:>10} {:>10}\n",
-            "group", "n", "success", "mean dmin", "p5 dmin", "min dmin"
+            "{:<14} {:>6} {:>9} {:>8} {:>10} {:>10} {:>10}\n",
+            "group", "n", "successes", "ratio", "mean dmin", "p5 dmin", "min dmin"
         );
         let mut row = |name: &str, g: &Group| {
             if g.count > 0 {
                 out += &format!(
-                    "{:<14} {:>6} {:>8.4} {:>10.3} {:>10.3} {:>10.3}\n",
+                    "{:<14} {:>6} {:>9} {:>8.4} {:>10.3} {:>10.3} {:>10.3}\n",
                     name,
                     g.count,
+                    g.successes,
                     g.ratio(),
                     g.mean_min_distance(),
                     g.quantile(0.05),

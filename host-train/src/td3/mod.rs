@@ -709,3 +709,22 @@ impl Td3 {
         q[0]
     }
 }
+
+/// The deterministic actor μ(s) as a veer-core policy, so that validation runs it through the
+/// same closed loop as the firmware's actors (`veer_sim::batch`).
+impl veer_core::policy::Policy for Td3 {
+    fn input_len(&self) -> usize {
+        self.obs_dim
+    }
+
+    fn act(&self, obs: &[f32]) -> Result<veer_core::state::Action, veer_core::Error> {
+        if obs.len() != self.obs_dim {
+            return Err(veer_core::Error::WrongInputLen {
+                expected: self.obs_dim,
+                given: obs.len(),
+            });
+        }
+        let [a_u, a_r] = Td3::act(self, obs);
+        veer_core::state::Action::new(a_u, a_r)
+    }
+}

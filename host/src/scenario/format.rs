@@ -193,6 +193,21 @@ impl From<FileError> for FormatError {
     }
 }
 
+/// The scenarios of `records`, validated by veer-core (in order; the first invalid record is
+/// [`FormatError::BadRecord`] with its index).
+pub fn scenarios(records: &[Record]) -> Result<Vec<veer_core::scenario::Scenario>, FormatError> {
+    records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.scenario().map_err(|e| FormatError::BadRecord {
+                index: i as u64,
+                reason: e.to_string(),
+            })
+        })
+        .collect()
+}
+
 /// What a reader holds a file's header to, beyond its layout: the risk profile in force (always
 /// checked: a file is never read under another profile than its own) and whether the preset
 /// values CR depends on (Δt, t_lim, R_coll, the u₀, r₀ and obstacle-speed ranges) must equal the

@@ -251,16 +251,7 @@ impl ValidationSet {
         let kind = Some(FileKind::Validation);
         let f = ScenarioFile::open_expecting(path, kind, Some(model), profile)?;
         let records = f.read_all()?;
-        let scenarios = records
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                r.scenario().map_err(|e| FormatError::BadRecord {
-                    index: i as u64,
-                    reason: e.to_string(),
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        let scenarios = super::format::scenarios(&records)?;
         Ok(ValidationSet {
             header: *f.header(),
             records,
