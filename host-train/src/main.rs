@@ -1101,7 +1101,7 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
     let r = veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        ?;
     println!(
         "{} env steps ({} updates, {} episodes) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
         r.steps,

@@ -30,7 +30,7 @@
 //! Rounding is half away from zero throughout (`f64::round`), as TFLite's converter does.
 
 use crate::export::ActorParams;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::observation::Observation;
@@ -386,7 +386,7 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
     let scales32: Vec<f32> = input_scales.iter().map(|&s| s as f32).collect();
     let mut out = vec![0u8; quantized::file_len(&actor.widths)];
     quantized::write(&actor.model, &actor.widths, &scales32, &layers, &mut out)
-        .map_err(|e| anyhow::anyhow!("cannot write the int8 actor: {e}"))?;
+        .context("cannot write the int8 actor")?;
     Ok(out)
 }
 
@@ -547,15 +547,15 @@ pub struct Accuracy {
 /// Compares the int8 actor `q8` (VEERQACT bytes) with the f32 actor `f32` (VEERACTR bytes).
 pub fn accuracy(f32_actor: &[u8], q8: &[u8], observations: &Observations) -> Result<Accuracy> {
     let fa = veer_core::policy::actor::Actor::from_bytes(f32_actor)
-        .map_err(|e| anyhow::anyhow!("f32 actor: {e}"))?;
-    let qa = QuantizedActor::from_bytes(q8).map_err(|e| anyhow::anyhow!("int8 actor: {e}"))?;
+        .context("f32 actor")?;
+    let qa = QuantizedActor::from_bytes(q8).context("int8 actor")?;
     let (mut max_abs, mut sum, mut count) = (0.0f32, 0.0f64, 0usize);
     for obs in observations.iter() {
         let (mut a, mut b) = ([0.0f32; 2], [0.0f32; 2]);
         fa.forward(obs, &mut a)
-            .map_err(|e| anyhow::anyhow!("f32 actor: {e}"))?;
+            .context("f32 actor")?;
         qa.forward(obs, &mut b)
-            .map_err(|e| anyhow::anyhow!("int8 actor: {e}"))?;
+            .context("int8 actor")?;
         for (x, y) in a.iter().zip(&b) {
             let d = (x - y).abs();
             max_abs = max_abs.max(d);

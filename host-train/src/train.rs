@@ -232,9 +232,9 @@ impl<D: Dynamics + Clone> Env<D> {
                 let scenario = pool
                     .record(i)?
                     .scenario()
-                    .map_err(|err| anyhow::anyhow!("pool record {i}: {err}"))?;
+                    .with_context(|| format!("pool record {i}"))?;
                 let ep = Episode::new(model.clone(), &scenario);
-                let obs = ep.observation().map_err(|err| anyhow::anyhow!("{err}"))?;
+                let obs = ep.observation()?;
                 *episode = Some(ep);
                 Ok(obs.as_slice().to_vec())
             }
@@ -244,7 +244,7 @@ impl<D: Dynamics + Clone> Env<D> {
                 episode,
             } => {
                 let ep = sampler.episode(model.clone(), e)?;
-                let obs = ep.observation().map_err(|err| anyhow::anyhow!("{err}"))?;
+                let obs = ep.observation()?;
                 *episode = Some(ep);
                 Ok(obs.as_slice().to_vec())
             }
@@ -252,11 +252,11 @@ impl<D: Dynamics + Clone> Env<D> {
     }
 
     fn step(&mut self, a: [f32; 2]) -> Result<EnvStep> {
-        let action = Action::new(a[0], a[1]).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let action = Action::new(a[0], a[1])?;
         match self {
             Env::Scenarios { episode, .. } => {
                 let ep = episode.as_mut().context("step before reset")?;
-                let t = ep.step(action).map_err(|e| anyhow::anyhow!("{e}"))?;
+                let t = ep.step(action)?;
                 Ok(EnvStep {
                     obs: t.observation.as_slice().to_vec(),
                     reward: t.reward,
@@ -266,7 +266,7 @@ impl<D: Dynamics + Clone> Env<D> {
             }
             Env::Baseline { episode, .. } => {
                 let ep = episode.as_mut().context("step before reset")?;
-                let t = ep.step(action).map_err(|e| anyhow::anyhow!("{e}"))?;
+                let t = ep.step(action)?;
                 Ok(EnvStep {
                     obs: t.observation.as_slice().to_vec(),
                     reward: t.reward,
@@ -306,7 +306,7 @@ pub fn train(
         cfg.validate_every > 0 && cfg.checkpoint_every > 0,
         "validate_every and checkpoint_every must be positive"
     );
-    cfg.td3.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    cfg.td3.validate()?;
     veer_host::with_model!(cfg.model, cfg.profile, |m| run(
         m, cfg, dir, resume, stop, progress
     ))
@@ -384,7 +384,7 @@ fn run<D: Dynamics + Clone + Sync>(
         load_checkpoint(dir)?
     } else {
         (
-            Td3::new(obs_dim, cfg.td3.clone(), cfg.seed).map_err(|e| anyhow::anyhow!("{e}"))?,
+            Td3::new(obs_dim, cfg.td3.clone(), cfg.seed)?,
             Progress::default(),
         )
     };

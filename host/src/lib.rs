@@ -11,6 +11,10 @@
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
 //! - `plot` (feature `plot`): PNG figures (plotters).
 
+// `unsafe` only for the read-only memory map of scenario files (`scenario::pool`), with its
+// SAFETY comment.
+#![deny(unsafe_code)]
+
 pub mod eval;
 pub mod model;
 #[cfg(feature = "plot")]

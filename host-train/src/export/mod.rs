@@ -53,13 +53,13 @@ impl ActorParams {
         self.validate()?;
         let mut out = vec![0u8; weights::file_len(&self.widths)];
         weights::write(&self.model, &self.widths, &self.params, &mut out)
-            .map_err(|e| anyhow::anyhow!("cannot write weights: {e}"))?;
+            .context("cannot write weights")?;
         Ok(out)
     }
 
     /// Reads a `VEERACTR` weights file (checked by veer-core's parser).
     pub fn from_weights_file(bytes: &[u8]) -> Result<Self> {
-        let w = Weights::parse(bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let w = Weights::parse(bytes)?;
         let mut params = Vec::with_capacity(weights::param_count(w.widths()));
         for l in 0..w.layers() {
             let (ws, bs) = w.layer(l).context("layer out of range")?;

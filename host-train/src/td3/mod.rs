@@ -19,6 +19,8 @@
 
 pub mod adam;
 pub mod checkpoint;
+// The crate's one exception to `deny(unsafe_code)`: AVX2+FMA intrinsics (lib.rs).
+#[allow(unsafe_code)]
 pub mod kernels;
 pub mod mlp;
 pub mod replay;

@@ -271,6 +271,7 @@ impl ScenarioFile {
         // SAFETY: the map is read-only; veer's files are replaced by rename, never rewritten in
         // place while read, except by a resuming `pool build`, which only appends or cuts a torn
         // tail beyond the whole records this map covers.
+        #[allow(unsafe_code)]
         let map = unsafe { Mmap::map(&file) }.map_err(io(path))?;
         let (header, count) = check_layout(&map)?;
         Ok(ScenarioFile {
