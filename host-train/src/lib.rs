@@ -10,6 +10,7 @@
 //!   on AVX2+FMA kernels, Adam, the replay buffer and bit-exact checkpoints.
 //! - [`train`]: the training loop (validation, metrics, checkpoints, resume).
 //! - [`export`]: the weights file and ONNX.
+//! - [`gof`]: Pearson's chi-square test (the sampler's goodness of fit).
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 
@@ -20,6 +21,7 @@
 pub mod baseline;
 pub mod bench;
 pub mod export;
+pub mod gof;
 pub mod quantize;
 pub mod td3;
 pub mod train;

@@ -13,7 +13,6 @@ use veer_core::risk::Grid;
 use veer_host::eval::TraceRow;
 use veer_host::model::{parse_profile, ModelKind};
 use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules};
-use veer_host::scenario::gof::chi_square;
 use veer_host::scenario::jsonl::{self, JsonScenario};
 use veer_host::scenario::pool::{
     build_pool, write_atomically, write_scenario_file, BuildOptions, ScenarioFile,
@@ -27,6 +26,7 @@ use veer_train::baseline::box_stats;
 #[cfg(feature = "onnx")]
 use veer_train::export::onnx;
 use veer_train::export::ActorParams;
+use veer_train::gof::chi_square;
 use veer_train::train::{train, EnvKind, TrainConfig};
 
 #[derive(Parser, Debug)]
@@ -1100,8 +1100,7 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
-    let r = veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed)
-        ?;
+    let r = veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed)?;
     println!(
         "{} env steps ({} updates, {} episodes) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
         r.steps,

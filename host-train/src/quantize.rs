@@ -546,16 +546,13 @@ pub struct Accuracy {
 
 /// Compares the int8 actor `q8` (VEERQACT bytes) with the f32 actor `f32` (VEERACTR bytes).
 pub fn accuracy(f32_actor: &[u8], q8: &[u8], observations: &Observations) -> Result<Accuracy> {
-    let fa = veer_core::policy::actor::Actor::from_bytes(f32_actor)
-        .context("f32 actor")?;
+    let fa = veer_core::policy::actor::Actor::from_bytes(f32_actor).context("f32 actor")?;
     let qa = QuantizedActor::from_bytes(q8).context("int8 actor")?;
     let (mut max_abs, mut sum, mut count) = (0.0f32, 0.0f64, 0usize);
     for obs in observations.iter() {
         let (mut a, mut b) = ([0.0f32; 2], [0.0f32; 2]);
-        fa.forward(obs, &mut a)
-            .context("f32 actor")?;
-        qa.forward(obs, &mut b)
-            .context("int8 actor")?;
+        fa.forward(obs, &mut a).context("f32 actor")?;
+        qa.forward(obs, &mut b).context("int8 actor")?;
         for (x, y) in a.iter().zip(&b) {
             let d = (x - y).abs();
             max_abs = max_abs.max(d);

@@ -4,7 +4,6 @@
 pub mod authors;
 pub mod format;
 pub mod generator;
-pub mod gof;
 pub mod jsonl;
 pub mod pool;
 pub mod rng;

@@ -3,9 +3,9 @@
 //! renormalisation; a wrong target must be rejected.
 
 use veer_host::model::ModelKind;
-use veer_host::scenario::gof::{chi_square, Gof};
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
+use veer_train::gof::{chi_square, Gof};
 
 const DRAWS: usize = 200_000;
 
