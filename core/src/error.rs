@@ -2,6 +2,7 @@
 //!
 //! Every fallible entry point returns [`Error`]; nothing in the crate panics on input.
 
+use crate::limits::MAX_OBSTACLES;
 use core::fmt;
 
 /// What was wrong with an input.
@@ -56,8 +57,7 @@ impl fmt::Display for Error {
             Error::NoObstacles => write!(f, "a scenario needs at least one obstacle"),
             Error::TooManyObstacles { given } => write!(
                 f,
-                "{given} obstacles given, a scenario holds at most {}",
-                crate::scenario::MAX_OBSTACLES
+                "{given} obstacles given, a scenario holds at most {MAX_OBSTACLES}"
             ),
             Error::EmptyGrid => write!(
                 f,

@@ -46,6 +46,7 @@ pub mod cpa;
 pub mod dynamics;
 pub mod episode;
 pub mod error;
+mod limits;
 pub mod math;
 pub mod observation;
 pub mod obstacle;

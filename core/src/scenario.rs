@@ -8,8 +8,8 @@ use crate::obstacle::Obstacle;
 use crate::state::State;
 use heapless::Vec;
 
-/// Most obstacles a scenario (and the observation) holds: N_max = 3.
-pub const MAX_OBSTACLES: usize = 3;
+// Defined in the leaf `limits`, so that `error` can name it without importing this module.
+pub use crate::limits::MAX_OBSTACLES;
 
 /// The agent's initial state and the obstacles.
 #[derive(Debug, Clone, PartialEq)]
