@@ -27,7 +27,7 @@
 //! kernel) when one is not aligned or the shapes are not the clean ones of the contract.
 #![allow(unsafe_code)]
 
-use super::quantized::MAX_WIDTH;
+use super::int8::MAX_WIDTH;
 use core::arch::asm;
 
 /// One eight-column group: weight words (W₀ … W₃) → r4, r5, r8, r9; input words (X₀ … X₃) →

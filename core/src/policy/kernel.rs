@@ -32,7 +32,7 @@
 //! 128·|Σᵢxᵢ| ≤ 2²⁹, so every row sum and every partial sum fits an i32 (the M4's 256·B + A′ is
 //! kept in 64 bits).
 
-use super::quantized::{le, ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
+use super::int8::{le, ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 use crate::error::Error;
 
 /// Rows and columns of a layer after padding: (2⌈rows/2⌉, 4⌈cols/4⌉).

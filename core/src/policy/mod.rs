@@ -10,6 +10,9 @@
 //!   `thumbv7em-*` targets `SMLALD`/`SMLAD`/`SMMULR` inline assembly, private module `dsp`; on x86-64
 //!   SSE2 intrinsics, private module `sse2`, which also holds the f32 actor's product; each the
 //!   portable Rust's integers or bits).
+//! - private `int8`: the activation code range, zero point, widest layer and little-endian word
+//!   reader that the int8 format, kernels and inference share (a leaf, so all import it
+//!   downward; public as [`quantized::ACT_MAX`] etc.).
 //!
 //! Every policy implements [`Policy`], the one call a [`Controller`](crate::controller::Controller)
 //! makes each control period.
@@ -17,6 +20,7 @@
 pub mod actor;
 #[cfg(veer_dsp)]
 mod dsp;
+mod int8;
 pub mod kernel;
 pub mod quantized;
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]

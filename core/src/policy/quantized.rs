@@ -37,6 +37,9 @@
 //!
 //! R and C are the padded row and column counts of [`padded`]; padding rows carry zeros.
 
+use super::int8::le;
+// Defined in the leaf `int8`, which the kernels import too; public here, their documented path.
+pub use super::int8::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 use super::kernel::{self, packed_weight, padded, weight_pairs};
 use super::weights::{checked_body, name_str, read_preamble, u16_at, MAX_LAYERS, NAME_LEN};
 use super::Policy;
@@ -45,15 +48,8 @@ use crate::state::Action;
 
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"VEERQACT";
-/// Widest layer of an int8 actor (the paper's 128; the f32 format allows 256). It sizes the
-/// scratch buffers on the stack, the microcontroller's budget: 3 × 128 codes and accumulators.
-pub const MAX_WIDTH: usize = 128;
 /// Format version this build reads and writes.
 pub const VERSION: u16 = 2;
-/// Zero point of every hidden activation (real 0 ↔ code −32767).
-pub const HIDDEN_ZERO_POINT: i32 = -ACT_MAX;
-/// Activation codes (i16) lie in [−`ACT_MAX`, `ACT_MAX`].
-pub const ACT_MAX: i32 = 32767;
 /// Weight codes lie in [−`WEIGHT_MAX`, `WEIGHT_MAX`] (symmetric: −128 is never used).
 pub const WEIGHT_MAX: i8 = 127;
 /// Header length.
@@ -407,14 +403,6 @@ pub struct QuantizedActor<'a> {
     /// Per hidden layer: [`kernel::requantize_fast`] gives the reference's integers for every
     /// input (checked once in [`from_bytes`](QuantizedActor::from_bytes), not per row).
     fast: [bool; MAX_LAYERS],
-}
-
-/// The i32 of four little-endian bytes (0 for any other length).
-pub(super) fn le(w: &[u8]) -> i32 {
-    match w {
-        &[a, b, c, d] => i32::from_le_bytes([a, b, c, d]),
-        _ => 0,
-    }
 }
 
 /// Whether [`kernel::requantize_fast`] applies to hidden layer `layer` for every input: every

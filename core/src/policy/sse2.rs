@@ -30,7 +30,7 @@
 #![allow(unsafe_code)]
 
 use super::actor::{add_tail, reduce};
-use super::quantized::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
+use super::int8::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
 use core::arch::x86_64::{
     __m128, __m128i, _mm_add_epi32, _mm_add_epi64, _mm_add_ps, _mm_and_si128, _mm_andnot_si128,
     _mm_castsi128_ps, _mm_cmpgt_epi32, _mm_cvtsi32_si128, _mm_cvttps_epi32, _mm_loadl_epi64,
