@@ -4,8 +4,9 @@
 //!   parsed from `&[u8]` (so firmware can `include_bytes!` it) into a zero-copy
 //!   [`weights::Weights`] view.
 //! - [`actor`]: the f32 [`actor::Actor`]: hidden layers ReLU, output tanh.
-//! - [`quantized`]: the int8 format (`VEERQACT`) and [`quantized::QuantizedActor`], integer-only
-//!   from the quantized input to the output layer's accumulators.
+//! - [`quantized`]: the int8 [`quantized::QuantizedActor`], integer-only from the quantized input
+//!   to the output layer's accumulators; its file format `VEERQACT` (layout, parsing, checks,
+//!   writing) in [`quantized::format`].
 //! - [`kernel`]: the int8 matrix–vector kernel and TFLite's fixed-point requantization (on
 //!   `thumbv7em-*` targets `SMLALD`/`SMLAD`/`SMMULR` inline assembly, private module `dsp`; on x86-64
 //!   SSE2 intrinsics, private module `sse2`, which also holds the f32 actor's product; each the
