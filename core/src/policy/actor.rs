@@ -4,6 +4,7 @@
 //! with two scratch vectors of [`MAX_WIDTH`] f32 on the stack; nothing is copied or allocated.
 //! Each output is b_j + Σᵢ W_ji xᵢ in eight interleaved partial sums (see `dot`).
 
+use super::sum::{add_tail, reduce};
 use super::weights::{Weights, MAX_WIDTH};
 use super::Policy;
 use crate::error::Error;
@@ -40,22 +41,6 @@ fn dot(w: &[u8], x: &[f32]) -> f32 {
     }
     add_tail(&mut lanes, wc.remainder(), xc.remainder());
     reduce(lanes)
-}
-
-/// lanes[k] += w_k·x_k for the k that `lanes`, `w` (f32 bytes) and `x` all hold.
-#[inline(always)]
-pub(super) fn add_tail(lanes: &mut [f32], w: &[u8], x: &[f32]) {
-    for ((s, wi), xi) in lanes.iter_mut().zip(w.chunks_exact(4)).zip(x) {
-        *s += f32::from_le_bytes(wi.try_into().unwrap_or([0; 4])) * xi;
-    }
-}
-
-/// The eight partial sums of a dot product, added pairwise: ((s₀ + s₄) + (s₁ + s₅)) + ((s₂ + s₆)
-/// + (s₃ + s₇)).
-#[inline(always)]
-pub(super) fn reduce(lanes: [f32; 8]) -> f32 {
-    let [a, b, c, d, e, f, g, h] = lanes;
-    ((a + e) + (b + f)) + ((c + g) + (d + h))
 }
 
 /// out_j = Σᵢ w_ji·xᵢ for the rows of `w` (row-major, `x.len()` columns), as many as `w` and

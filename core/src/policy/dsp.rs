@@ -303,7 +303,7 @@ pub fn requantize_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) -> usize {
-    let n = super::kernel::rows_in_all(acc, bias, multiplier, shift, dst);
+    let n = super::int8::rows_in_all(acc, bias, multiplier, shift, dst);
     let aligned = |p: *const u8| p as usize % 4 == 0;
     let pairs = n / 2;
     if pairs == 0

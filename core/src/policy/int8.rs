@@ -1,5 +1,6 @@
 //! What the int8 actor's file format, kernels and inference all rely on: the activation code
-//! range and zero point, the widest layer, and the little-endian word reader.
+//! range and zero point, the widest layer, the little-endian word reader and the row count of a
+//! requantization call.
 //!
 //! A leaf: it imports nothing, so [`quantized`](super::quantized), [`kernel`](super::kernel)
 //! and the private `dsp` and `sse2` kernels all import it downward. The public paths are the
@@ -28,4 +29,17 @@ pub(super) fn le(w: &[u8]) -> i32 {
         &[a, b, c, d] => i32::from_le_bytes([a, b, c, d]),
         _ => 0,
     }
+}
+
+/// The rows that every slice of a requantization call holds: min(`dst.len()`, `acc.len()`, and
+/// the word counts of `bias`, `multiplier` and `shift`).
+pub(super) fn rows_in_all(
+    acc: &[i32],
+    bias: &[u8],
+    multiplier: &[u8],
+    shift: &[u8],
+    dst: &[i16],
+) -> usize {
+    let words = bias.len().min(multiplier.len()).min(shift.len()) / 4;
+    dst.len().min(acc.len()).min(words)
 }

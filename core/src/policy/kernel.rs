@@ -284,19 +284,6 @@ pub fn target_requantize_rows(
     done
 }
 
-/// The rows that every slice of a requantization call holds: min(`dst.len()`, `acc.len()`, and
-/// the word counts of `bias`, `multiplier` and `shift`).
-pub(super) fn rows_in_all(
-    acc: &[i32],
-    bias: &[u8],
-    multiplier: &[u8],
-    shift: &[u8],
-    dst: &[i16],
-) -> usize {
-    let words = bias.len().min(multiplier.len()).min(shift.len()) / 4;
-    dst.len().min(acc.len()).min(words)
-}
-
 /// [`requantize_hidden_rows`] in plain Rust, one row at a time with [`requantize_fast`].
 pub fn requantize_portable_rows(
     acc: &[i32],

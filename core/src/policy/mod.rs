@@ -26,6 +26,7 @@ pub mod kernel;
 pub mod quantized;
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 mod sse2;
+mod sum;
 pub mod weights;
 
 use crate::error::Error;

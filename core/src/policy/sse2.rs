@@ -29,8 +29,8 @@
 //! (|Σ| < 2³¹), so the result is the portable kernel's bit for bit.
 #![allow(unsafe_code)]
 
-use super::actor::{add_tail, reduce};
 use super::int8::{ACT_MAX, HIDDEN_ZERO_POINT, MAX_WIDTH};
+use super::sum::{add_tail, reduce};
 use core::arch::x86_64::{
     __m128, __m128i, _mm_add_epi32, _mm_add_epi64, _mm_add_ps, _mm_and_si128, _mm_andnot_si128,
     _mm_castsi128_ps, _mm_cmpgt_epi32, _mm_cvtsi32_si128, _mm_cvttps_epi32, _mm_loadl_epi64,
@@ -147,7 +147,7 @@ fn accumulate<const P: usize>(acc: &mut [[__m128i; 2]; P], w: [__m128i; P], x: _
 /// `addps` (one rounding each, no fused multiply-add) in the same order, a last half chunk of 4
 /// columns goes to lanes 0–3 as in the scalar loop, and four rows are reduced at once after a
 /// 4 × 4 transpose with the same additions. Fewer than 4 columns left over (never the case for
-/// the actor's 20- and 128-wide inputs) go through the scalar `actor::add_tail` and
+/// the actor's 20- and 128-wide inputs) go through the scalar `sum::add_tail` and
 /// `actor::reduce`. Why faster: the scalar loop is one chain of dependent additions per row;
 /// four rows at a time give eight independent chains and share every input load.
 pub(super) fn dots_f32(w: &[u8], x: &[f32], out: &mut [f32]) {
@@ -271,7 +271,7 @@ pub(super) fn requantize_rows(
     shift: &[u8],
     dst: &mut [i16],
 ) -> usize {
-    let n = super::kernel::rows_in_all(acc, bias, multiplier, shift, dst) / 4 * 4;
+    let n = super::int8::rows_in_all(acc, bias, multiplier, shift, dst) / 4 * 4;
     // SAFETY: SSE2 is enabled (cfg). For group g < n/4, the loads read 16 bytes at byte 16g of
     // `acc` (as i32), `bias`, `multiplier` and `shift`, inside each (n ≤ len, ≤ len/4 words);
     // the store writes 8 bytes at dst[4g ..] (n ≤ dst.len()). All unaligned.

@@ -26,7 +26,6 @@
 //! Uniform values come from raw ChaCha8 output ([`super::rng`]); change anything in this list and
 //! bump [`generator_version`], which file headers record so that resuming refuses to mix versions.
 
-use super::format::Record;
 use super::rng::{below, stream, uniform, unit};
 use rand_chacha::ChaCha8Rng;
 use veer_core::dynamics::Dynamics;
@@ -34,6 +33,7 @@ use veer_core::obstacle::Obstacle;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
+use veer_core::scenario_file::Record;
 use veer_core::state::State;
 
 /// Version of the generation algorithm of `profile` (module docs), stored in file headers.
