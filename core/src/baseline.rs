@@ -28,8 +28,8 @@ pub struct BoxRules {
     pub edge: f32,
     /// Number of obstacles placed in the box.
     pub obstacles: usize,
-    /// Episode length in control steps.
-    pub control_steps: u32,
+    /// Episode length: actions (control periods) per episode.
+    pub episode_actions: u32,
     /// Reward of a control step with an overlap.
     pub overlap_reward: f32,
     /// Reward of a control step without one.
@@ -41,7 +41,7 @@ impl Default for BoxRules {
         BoxRules {
             edge: 35.0,
             obstacles: MAX_BOX_OBSTACLES,
-            control_steps: 500,
+            episode_actions: 500,
             overlap_reward: -1.0,
             clear_reward: 0.01,
         }
@@ -88,7 +88,7 @@ pub struct BoxEpisode<D: Dynamics> {
     rules: BoxRules,
     agent: State,
     obstacles: Vec<Obstacle, MAX_BOX_OBSTACLES>,
-    control_steps: u32,
+    actions_taken: u32,
 }
 
 impl<D: Dynamics> BoxEpisode<D> {
@@ -116,7 +116,7 @@ impl<D: Dynamics> BoxEpisode<D> {
             rules,
             agent,
             obstacles: held,
-            control_steps: 0,
+            actions_taken: 0,
         })
     }
 
@@ -137,16 +137,16 @@ impl<D: Dynamics> BoxEpisode<D> {
 
     /// Holds `action` for one control period. [`Error::EpisodeOver`] after the last step.
     pub fn step(&mut self, action: Action) -> Result<BoxTransition, Error> {
-        if self.control_steps >= self.rules.control_steps {
+        if self.actions_taken >= self.rules.episode_actions {
             return Err(Error::EpisodeOver);
         }
         let p = *self.model.preset();
         let input = self.model.input(action);
         let mut overlapped = false;
-        for _ in 0..p.control_steps.max(1) {
+        for _ in 0..p.sim_steps_per_action.max(1) {
             self.agent = self.model.step(&self.agent, &input);
             if !self.agent.is_finite() {
-                self.control_steps = self.rules.control_steps;
+                self.actions_taken = self.rules.episode_actions;
                 return Err(Error::NonFinite("plant state"));
             }
             let (x, y) = (self.agent.pose.x, self.agent.pose.y);
@@ -155,7 +155,7 @@ impl<D: Dynamics> BoxEpisode<D> {
                 overlapped |= BoxRules::overlaps(o, x, y, &p);
             }
         }
-        self.control_steps += 1;
+        self.actions_taken += 1;
         Ok(BoxTransition {
             observation: self.observation()?,
             reward: if overlapped {
@@ -164,7 +164,7 @@ impl<D: Dynamics> BoxEpisode<D> {
                 self.rules.clear_reward
             },
             overlapped,
-            truncated: self.control_steps >= self.rules.control_steps,
+            truncated: self.actions_taken >= self.rules.episode_actions,
         })
     }
 }

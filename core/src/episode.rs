@@ -1,7 +1,7 @@
 //! Episodes of a scenario (SPEC §6, paper eq. reward).
 //!
 //! An [`Episode`] steps the plant with an action held for the control period
-//! ([`Preset::control_steps`](crate::preset::Preset) simulation steps). After every simulation
+//! ([`Preset::sim_steps_per_action`](crate::preset::Preset) simulation steps). After every simulation
 //! step the rules run in this order:
 //! 1. collision: any obstacle within the profile's collision distance
 //!    ([`Preset::collides`](crate::preset::Preset::collides), the rule CR uses) → reward −1,
@@ -149,7 +149,7 @@ impl<D: Dynamics> Episode<D> {
         let p = *self.model.preset();
         let input = self.model.input(action);
         let mut reward = 0.0;
-        for _ in 0..p.control_steps.max(1) {
+        for _ in 0..p.sim_steps_per_action.max(1) {
             self.agent = self.model.step(&self.agent, &input);
             self.steps = self.steps.saturating_add(1);
             if !self.agent.is_finite() {

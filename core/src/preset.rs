@@ -102,7 +102,7 @@ pub struct Preset {
     /// Simulation step Δt, s.
     pub dt: f32,
     /// Simulation steps per control period; the action is held in between (SPEC §1: 2).
-    pub control_steps: u32,
+    pub sim_steps_per_action: u32,
     /// Collision radius R_coll, m; the collision distance is R_coll or 2·R_coll by
     /// [`Preset::profile`].
     pub r_coll: f32,
@@ -184,7 +184,7 @@ impl Preset {
 
     /// Control period, s.
     pub fn control_period(&self) -> f32 {
-        self.dt * self.control_steps as f32
+        self.dt * self.sim_steps_per_action as f32
     }
 }
 

@@ -141,5 +141,5 @@ fn box_wraps_obstacles_and_rewards_overlap() {
         BoxEpisode::new(m, rules, agent(), &many),
         Err(Error::TooManyObstacles { given: 6 })
     ));
-    assert_eq!(m.preset().control_steps, 2);
+    assert_eq!(m.preset().sim_steps_per_action, 2);
 }

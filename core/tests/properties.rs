@@ -138,7 +138,7 @@ proptest! {
     #[test]
     fn every_episode_terminates(s in scenario(2.0, 40.0), actions in prop::collection::vec((-1.5f32..1.5, -1.5f32..1.5), 1..64)) {
         let m = PointMass::default();
-        let cap = m.preset().time_cap_steps().div_ceil(m.preset().control_steps);
+        let cap = m.preset().time_cap_steps().div_ceil(m.preset().sim_steps_per_action);
         let mut e = Episode::new(m, &s);
         let mut n = 0u32;
         while e.outcome().is_none() {
@@ -155,6 +155,6 @@ proptest! {
         while !b.step(Action::ZERO).unwrap().truncated {
             steps += 1;
         }
-        prop_assert_eq!(steps + 1, BoxRules::default().control_steps);
+        prop_assert_eq!(steps + 1, BoxRules::default().episode_actions);
     }
 }

@@ -4,7 +4,7 @@
 //!
 //! - **Plant**: a veer-core [`Episode`] over the controller's dynamics model and the scenario's
 //!   linear obstacles, stepped at the preset's Δt. `Episode::step(action)` holds the action for
-//!   `preset.control_steps` plant steps (the control period) and applies veer-core's episode
+//!   `preset.sim_steps_per_action` plant steps (the control period) and applies veer-core's episode
 //!   rules after every plant step: collision first, then passed, then the 4·t_lim time cap. The
 //!   rules are not re-implemented here.
 //! - **Sensor** ([`Sensor`]): the true obstacles become measurements (dropout, additive noise);
@@ -62,7 +62,7 @@ pub struct RunResult {
     /// Episode length, s.
     pub time: f32,
     /// Control steps taken.
-    pub control_steps: u32,
+    pub actions_taken: u32,
 }
 
 /// Plays `scenario` (index `index` of its set) to its end under `controller` with the sensor
@@ -110,7 +110,7 @@ pub fn run<P: Policy, D: Dynamics + Clone>(
                 outcome,
                 min_distance: transition.min_distance,
                 time: transition.time,
-                control_steps: step,
+                actions_taken: step,
             });
         }
     }

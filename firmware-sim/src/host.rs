@@ -432,10 +432,9 @@ pub fn outcome_name(o: Outcome) -> &'static str {
     crate::lines::outcome_name(o)
 }
 
-/// The per-scenario table as CSV: `scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps`.
+/// The per-scenario table as CSV: `scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,actions`.
 pub fn scenarios_csv(set: &ScenarioSet, results: &[RunResult]) -> String {
-    let mut out =
-        String::from("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps\n");
+    let mut out = String::from("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,actions\n");
     for (i, (r, rec)) in results.iter().zip(&set.records).enumerate() {
         let _ = writeln!(
             out,
@@ -445,7 +444,7 @@ pub fn scenarios_csv(set: &ScenarioSet, results: &[RunResult]) -> String {
             outcome_name(r.outcome),
             r.min_distance,
             r.time,
-            r.control_steps
+            r.actions_taken
         );
     }
     out

@@ -132,7 +132,7 @@ pub fn write_line(
         out,
         "{index} {noise} {} {} {:08x} {:08x}",
         outcome_name(r.outcome),
-        r.control_steps,
+        r.actions_taken,
         r.min_distance.to_bits(),
         r.time.to_bits()
     )

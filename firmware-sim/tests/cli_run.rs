@@ -246,9 +246,7 @@ fn run_writes_its_outputs() {
         .all(|l| l.starts_with("{\"scenario\":") && l.ends_with('}')));
     let csv = fs::read_to_string(out_dir.join("scenarios.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
-    assert!(
-        csv.starts_with("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,control_steps\n")
-    );
+    assert!(csv.starts_with("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,actions\n"));
     if cfg!(feature = "plot") {
         only(
             &out_dir,

@@ -279,7 +279,7 @@ fn commands_stay_within_the_actuator_limits() {
         }
     })
     .unwrap();
-    assert_eq!(seen, r.control_steps);
+    assert_eq!(seen, r.actions_taken);
 }
 
 #[test]

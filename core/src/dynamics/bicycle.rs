@@ -53,7 +53,7 @@ impl Default for Bicycle {
             preset: Preset {
                 name: "robot",
                 dt: 0.1,
-                control_steps: 2,
+                sim_steps_per_action: 2,
                 r_coll: 6.0,
                 u_scale: 6.0,
                 r_scale: 0.2,

@@ -321,7 +321,7 @@ impl Default for Kvlcc2 {
             preset: Preset {
                 name: "kvlcc2",
                 dt: 7.0,
-                control_steps: 2,
+                sim_steps_per_action: 2,
                 r_coll: 300.0,
                 u_scale: 8.0,
                 r_scale: 0.005,

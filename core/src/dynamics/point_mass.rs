@@ -44,7 +44,7 @@ impl Default for PointMass {
             preset: Preset {
                 name: "point-mass",
                 dt: 0.1,
-                control_steps: 2,
+                sim_steps_per_action: 2,
                 r_coll: 3.0,
                 u_scale: 1.5,
                 r_scale: 0.5,

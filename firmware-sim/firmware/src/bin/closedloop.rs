@@ -90,7 +90,7 @@ fn main() -> ! {
     let mut whole = 0u32;
     let ticks = measure::ticks(1, || {
         whole = closed_loop::run_quiet(&controller, &scenario, &SensorNoise::NONE, SEED, 0)
-            .map_or(0, |r| r.control_steps);
+            .map_or(0, |r| r.actions_taken);
     });
     println!(
         "# scenario 0 through closed_loop::run_quiet: {} instructions per control step (sensor and episode bookkeeping included)",
