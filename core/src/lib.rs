@@ -53,6 +53,8 @@ pub mod obstacle;
 pub mod policy;
 pub mod preset;
 pub mod risk;
+#[cfg(feature = "rng")]
+pub mod rng;
 pub mod scenario;
 pub mod scenario_file;
 pub mod state;

@@ -11,18 +11,13 @@
 //!   the same bits.
 
 use core::f64::consts::TAU;
-use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::rand_core::Rng;
 use rand_chacha::ChaCha8Rng;
 
 /// 2⁻⁵³.
 const EPS53: f64 = 1.0 / (1u64 << 53) as f64;
 
-/// Stream `index` of the ChaCha8 generator keyed by `seed`.
-pub fn stream(seed: u64, index: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(index);
-    rng
-}
+pub use veer_core::rng::stream;
 
 /// Uniform and standard-normal draws from one ChaCha8 stream.
 ///
@@ -43,9 +38,9 @@ impl Normal {
         }
     }
 
-    /// A uniform f64 in [0, 1): the top 53 bits of one word.
+    /// A uniform f64 in [0, 1): the top 53 bits of one word ([`veer_core::rng::unit`]).
     pub fn unit(&mut self) -> f64 {
-        (self.rng.next_u64() >> 11) as f64 * EPS53
+        veer_core::rng::unit(&mut self.rng)
     }
 
     /// A uniform f64 in (0, 1]: never 0, so its logarithm is finite.

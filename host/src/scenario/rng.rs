@@ -1,4 +1,5 @@
-//! Seeded random streams and the two draws everything here is built from.
+//! Seeded random streams (veer-core's [`stream`] and [`unit`], re-exported) and the draws the
+//! generator and the validation sets build on them.
 //!
 //! Each stream is ChaCha8 (rand_chacha) keyed by `seed` (through `SeedableRng::seed_from_u64`)
 //! with its stream number set to a record index (`set_stream`), so record i depends on (seed, i)
@@ -6,20 +7,9 @@
 //! than by rand's distributions, so a file's bytes depend only on the ChaCha8 keystream, which is
 //! fixed by the algorithm.
 
-use rand_chacha::rand_core::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::Rng;
 
-/// Stream `stream` of the ChaCha8 generator keyed by `seed`.
-pub fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}
-
-/// A uniform f64 in [0, 1): the top 53 bits of one `next_u64`.
-pub fn unit(rng: &mut impl Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
+pub use veer_core::rng::{stream, unit};
 
 /// A uniform integer in [0, n) for n ≥ 1 (Lemire's multiply-shift with rejection, unbiased).
 pub fn below(rng: &mut impl Rng, n: u64) -> u64 {
