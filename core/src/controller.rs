@@ -4,6 +4,10 @@
 //! observation with [`Observation::build`] (the very function training used), runs the policy
 //! and maps its action to the model's physical input with [`Dynamics::input`].
 //!
+//! A sensor model plugs in through [`Sensing`] and [`Controller::sensed_action`]: it decides what
+//! is measured of the true obstacles and may change the observation's values before the policy
+//! sees them; the observation itself is still built here, by the same function.
+//!
 //! Invariants: the policy's input length equals the model's observation length (checked once in
 //! [`Controller::new`]); no allocation; every bad measurement (NaN, infinite, absurdly large) is
 //! an [`Error`], never a panic and never a command.
@@ -16,10 +20,22 @@
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
-use crate::observation::Observation;
+use crate::limits::MAX_OBSTACLES;
+use crate::observation::{Observation, MAX_LEN, SLOTS, SLOT_LEN};
 use crate::obstacle::Obstacle;
 use crate::policy::Policy;
 use crate::state::{Action, State};
+use heapless::Vec;
+
+/// A sensor model between the world and the policy (veer-sim's noise models implement it).
+pub trait Sensing {
+    /// The obstacles as measured from the true ones (dropped, displaced, or exact).
+    fn measure(&mut self, truth: &[Obstacle]) -> Vec<Obstacle, MAX_OBSTACLES>;
+    /// Changes the observation's `values` in place before the policy acts: the `own_len`
+    /// own-state features come first, then the slots; `occupied[k]` says whether slot k holds an
+    /// obstacle (an empty slot's constant pattern is left alone by the paper's noise).
+    fn perturb(&mut self, values: &mut [f32], own_len: usize, occupied: &[bool; SLOTS]);
+}
 
 /// A policy bound to a dynamics model.
 #[derive(Debug, Clone)]
@@ -56,6 +72,27 @@ impl<P: Policy, D: Dynamics> Controller<P, D> {
     pub fn action(&self, own: &State, obstacles: &[Obstacle]) -> Result<Action, Error> {
         let obs = Observation::build(self.model.preset(), own, obstacles)?;
         self.policy.act(obs.as_slice())
+    }
+
+    /// The action for `own` among the true obstacles `truth` as `sensing` reports them: measure,
+    /// build the observation ([`Observation::build_with_slots`], the function behind
+    /// [`Controller::action`]), let `sensing` perturb it, act. Returns the action and what was
+    /// measured.
+    pub fn sensed_action(
+        &self,
+        own: &State,
+        truth: &[Obstacle],
+        sensing: &mut impl Sensing,
+    ) -> Result<(Action, Vec<Obstacle, MAX_OBSTACLES>), Error> {
+        let measured = sensing.measure(truth);
+        let (obs, slots) = Observation::build_with_slots(self.model.preset(), own, &measured)?;
+        let mut values = [0.0f32; MAX_LEN];
+        let n = obs.len().min(MAX_LEN);
+        let (head, _) = values.split_at_mut(n);
+        head.copy_from_slice(obs.as_slice());
+        let own_len = n.saturating_sub(SLOTS * SLOT_LEN);
+        sensing.perturb(head, own_len, &slots.map(|s| s.is_some()));
+        Ok((self.policy.act(head)?, measured))
     }
 
     /// The physical command for `own` among the measured `obstacles`: the call made each control

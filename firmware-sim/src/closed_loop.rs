@@ -11,9 +11,10 @@
 //!   the observation built from them may get the paper's multiplicative noise. The agent's own
 //!   state reaches the controller exactly except for that multiplicative stage.
 //! - **Controller**: veer-core's [`Controller`] with any [`Policy`] (the f32 `Actor`, the int8
-//!   `QuantizedActor`, or [`AnyActor`]). Without multiplicative noise the loop calls
-//!   [`Controller::action`]; with it, the same [`Observation::build_with_slots`] and
-//!   [`Policy::act`] with the perturbed values in between.
+//!   `QuantizedActor`, or [`AnyActor`]), called through [`Controller::sensed_action`] with the
+//!   [`Sensor`] as its [`Sensing`](veer_core::controller::Sensing): the sensor measures, the
+//!   controller builds the observation, the sensor's multiplicative stage perturbs it, the
+//!   policy acts.
 //! - **Actuator saturation**: the policy's output becomes an [`Action`] through `Action::new`,
 //!   which clamps it into [−1, 1]² (and rejects NaN), and `Dynamics::input` maps that to the
 //!   model's physical command, so the command is always within the model's limits (point mass
@@ -26,7 +27,6 @@ use heapless::Vec;
 use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::{Episode, Outcome};
-use veer_core::observation::{Observation, MAX_LEN, SLOTS};
 use veer_core::obstacle::Obstacle;
 use veer_core::policy::actor::Actor;
 use veer_core::policy::quantized::{self, QuantizedActor};
@@ -84,8 +84,7 @@ pub fn run<P: Policy, D: Dynamics + Clone>(
     loop {
         let agent = *episode.agent();
         let truth = episode.obstacles();
-        let measured = sensor.measure(&truth);
-        let action = decide(controller, &mut sensor, &agent, &measured)?;
+        let (action, measured) = controller.sensed_action(&agent, &truth, &mut sensor)?;
         visit(&ControlStep {
             step,
             time: episode.time(),
@@ -125,28 +124,6 @@ pub fn run_quiet<P: Policy, D: Dynamics + Clone>(
     index: u64,
 ) -> Result<RunResult, Error> {
     run(controller, scenario, noise, seed, index, |_| {})
-}
-
-/// The controller's action on the measurements, with the multiplicative stage if it is on.
-fn decide<P: Policy, D: Dynamics>(
-    controller: &Controller<P, D>,
-    sensor: &mut Sensor,
-    own: &State,
-    measured: &[Obstacle],
-) -> Result<Action, Error> {
-    if sensor.noise().multiplicative <= 0.0 {
-        return controller.action(own, measured);
-    }
-    let preset = controller.model().preset();
-    let (obs, slots) = Observation::build_with_slots(preset, own, measured)?;
-    let mut values = [0.0f32; MAX_LEN];
-    let n = obs.len().min(MAX_LEN);
-    let (head, _) = values.split_at_mut(n);
-    head.copy_from_slice(obs.as_slice());
-    let own_len = n - SLOTS * veer_core::observation::SLOT_LEN;
-    let occupied = slots.map(|s| s.is_some());
-    sensor.perturb(head, own_len, &occupied);
-    controller.policy().act(head)
 }
 
 /// Either actor format, chosen by the file's magic bytes.

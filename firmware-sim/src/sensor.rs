@@ -238,3 +238,14 @@ impl Sensor {
         }
     }
 }
+
+/// The sensor as veer-core's controller hook: measurements and the multiplicative stage.
+impl veer_core::controller::Sensing for Sensor {
+    fn measure(&mut self, truth: &[Obstacle]) -> Vec<Obstacle, MAX_OBSTACLES> {
+        Sensor::measure(self, truth)
+    }
+
+    fn perturb(&mut self, values: &mut [f32], own_len: usize, occupied: &[bool; SLOTS]) {
+        Sensor::perturb(self, values, own_len, occupied)
+    }
+}
