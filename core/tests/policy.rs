@@ -6,17 +6,10 @@ use veer_core::policy::weights::{self, Weights};
 use veer_core::policy::Policy;
 use veer_core::Error;
 
-/// Deterministic pseudo-random parameters (an LCG; no dependency needed for test data).
+/// Deterministic pseudo-random parameters in [−0.2, 0.2) (veer-testkit's LCG).
 fn params(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed;
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.4
-        })
-        .collect()
+    let mut rng = veer_testkit::Lcg(seed);
+    (0..n).map(|_| rng.centered() * 0.4).collect()
 }
 
 fn file(widths: &[u16], p: &[f32]) -> Vec<u8> {

@@ -7,15 +7,8 @@ use veer_train::export::onnx::{export, import, run_tract};
 use veer_train::export::ActorParams;
 
 fn lcg(n: usize, seed: u64, scale: f32) -> Vec<f32> {
-    let mut s = seed;
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * scale
-        })
-        .collect()
+    let mut rng = veer_testkit::Lcg(seed);
+    (0..n).map(|_| rng.centered() * scale).collect()
 }
 
 fn actor(widths: &[u16], seed: u64) -> ActorParams {

@@ -76,13 +76,8 @@ fn shipped<D: Dynamics + Clone + Sync>(model: D) {
 #[test]
 fn quantizer_meets_the_accuracy_targets_on_a_well_conditioned_actor() {
     let widths = [20u16, 128, 128, 2];
-    let mut s = 7u64;
-    let mut next = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    };
+    let mut rng = veer_testkit::Lcg(7);
+    let mut next = || 2.0 * rng.centered();
     let mut params = Vec::new();
     for w in widths.windows(2) {
         let bound = 1.0 / f32::from(w[0]).sqrt();

@@ -10,8 +10,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use veer_core::policy::actor::Actor;
-use veer_core::policy::quantized::{self, LayerParams, QuantizedActor};
-use veer_core::policy::weights;
+use veer_core::policy::quantized::QuantizedActor;
 
 /// Observations in the cross-check.
 pub const N: usize = 1000;
@@ -80,71 +79,12 @@ pub fn actor_paths() -> (PathBuf, PathBuf) {
     )
 }
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 33) as u32
-    }
-    /// Uniform in [−1, 1).
-    fn unit(&mut self) -> f32 {
-        self.next() as f32 / (1u64 << 30) as f32 - 1.0
-    }
-}
-
 /// Stand-in point-mass actors (20 → 128 → 128 → 2, random weights from `seed`): the bytes of a
 /// `VEERQACT` and a `VEERACTR` file. Not trained: only for exercising the firmware.
 pub fn standin_actors(seed: u64) -> (Vec<u8>, Vec<u8>) {
     let widths = [20u16, 128, 128, 2];
-    let mut rng = Lcg(seed);
-    // int8: weights in ±127, biases around 0, requantization that keeps activations in range.
-    let shifts = [-9, -10];
-    let mut w = Vec::new();
-    let mut b = Vec::new();
-    let mut r = Vec::new();
-    for (l, win) in widths.windows(2).enumerate() {
-        let (cols, rows) = (usize::from(win[0]), usize::from(win[1]));
-        w.push(
-            (0..rows * cols)
-                .map(|_| (rng.unit() * 127.0) as i8)
-                .collect::<Vec<i8>>(),
-        );
-        b.push(
-            (0..rows)
-                .map(|_| (rng.unit() * 40_000.0) as i32)
-                .collect::<Vec<i32>>(),
-        );
-        r.push(if l < 2 {
-            (0..rows)
-                .map(|_| ((1 << 30) + (rng.next() % (1 << 30)) as i32, shifts[l]))
-                .collect::<Vec<(i32, i32)>>()
-        } else {
-            Vec::new()
-        });
-    }
-    let scale: Vec<f32> = (0..2).map(|_| 1e-5 * (1.0 + rng.unit().abs())).collect();
-    let params: Vec<LayerParams> = (0..3)
-        .map(|l| LayerParams {
-            weights: &w[l],
-            bias: &b[l],
-            requant: &r[l],
-            scale: if l == 2 { &scale } else { &[] },
-        })
-        .collect();
-    let mut q8 = vec![0u8; quantized::file_len(&widths)];
-    quantized::write("point-mass", &widths, &[4.0 / 127.0; 20], &params, &mut q8)
-        .expect("stand-in parameters are valid");
-    // f32: uniform in ±1/√fan_in.
-    let mut p = Vec::new();
-    for win in widths.windows(2) {
-        let (cols, rows) = (usize::from(win[0]), usize::from(win[1]));
-        let k = 1.0 / (cols as f32).sqrt();
-        p.extend((0..rows * cols + rows).map(|_| k * rng.unit()));
-    }
-    let mut f = vec![0u8; weights::file_len(&widths)];
-    weights::write("point-mass", &widths, &p, &mut f).expect("stand-in parameters are valid");
-    (q8, f)
+    (
+        veer_testkit::actors::int8_actor(&widths, seed),
+        veer_testkit::actors::f32_actor(&widths, seed),
+    )
 }

@@ -154,11 +154,11 @@ mod tests {
             1.0 + f32::EPSILON,
         ];
         for case in 0..400 {
-            let n = 1 + (rng.next() % 140) as usize;
-            let rows = 1 + (rng.next() % 13) as usize;
-            let draw = |rng: &mut Lcg| match rng.next() % 8 {
-                0 => special[(rng.next() % 7) as usize],
-                _ => rng.unit() * 10f32.powi((rng.next() % 7) as i32 - 3),
+            let n = 1 + (rng.next_u32() % 140) as usize;
+            let rows = 1 + (rng.next_u32() % 13) as usize;
+            let draw = |rng: &mut Lcg| match rng.next_u32() % 8 {
+                0 => special[(rng.next_u32() % 7) as usize],
+                _ => rng.unit() * 10f32.powi((rng.next_u32() % 7) as i32 - 3),
             };
             let x: Vec<f32> = (0..n).map(|_| draw(&mut rng)).collect();
             let w: Vec<u8> = (0..rows * n)

@@ -310,29 +310,8 @@ pub(crate) mod tests {
     use super::*;
     use std::vec::Vec;
 
-    /// A tiny LCG for test data (reproducible, no dependency); the policy tests share it.
-    pub(crate) struct Lcg(pub(crate) u64);
-    impl Lcg {
-        pub(crate) fn next(&mut self) -> u32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 33) as u32
-        }
-        /// Uniform in [−127, 127].
-        pub(crate) fn weight(&mut self) -> i8 {
-            ((self.next() % 255) as i32 - 127) as i8
-        }
-        /// An activation code, uniform in [−32767, 32767].
-        pub(crate) fn code(&mut self) -> i16 {
-            ((self.next() % 65535) as i32 - 32767) as i16
-        }
-        /// Uniform in [−1, 1).
-        pub(crate) fn unit(&mut self) -> f32 {
-            self.next() as f32 / (1u64 << 31) as f32 * 2.0 - 1.0
-        }
-    }
+    /// The test LCG (veer-testkit), shared by the policy tests.
+    pub(crate) use veer_testkit::Lcg;
 
     /// Packs a row-major rows × cols matrix (weights in [−127, 127]).
     pub(crate) fn pack(w: &[i8], rows: usize, cols: usize) -> Vec<u8> {
@@ -411,14 +390,14 @@ pub(crate) mod tests {
             [("dot_rows", dot_rows), ("portable", portable_dot_rows)];
         let mut rng = Lcg(7);
         for case in 0..300 {
-            let rows = 1 + (rng.next() % 130) as usize;
-            let cols = 1 + (rng.next() % 128) as usize;
+            let rows = 1 + (rng.next_u32() % 130) as usize;
+            let cols = 1 + (rng.next_u32() % 128) as usize;
             // Every fifth case at the extremes, in turn: ±127 at random against −32767; all +127
             // against +32767 (the largest Σ wx, and on the M4 the largest sum over the offset
             // bytes, 128·255·32767); all −127 against +32767 (the most negative Σ wx).
             let extreme = (case % 5 == 0).then_some(case / 5 % 3);
             let w: Vec<i8> = (0..rows * cols)
-                .map(|_| match (extreme, rng.next() % 2) {
+                .map(|_| match (extreme, rng.next_u32() % 2) {
                     (Some(0), 0) | (Some(1), _) => 127,
                     (Some(_), _) => -127,
                     (None, _) => rng.weight(),
@@ -463,11 +442,11 @@ pub(crate) mod tests {
         // kernel `dot_rows` picks, it writes what the portable kernel writes.
         let mut rng = Lcg(8);
         for case in 0..500 {
-            let n = 1 + (rng.next() % 140) as usize;
-            let rows = 1 + (rng.next() % 20) as usize;
-            let bytes = (rng.next() as usize) % (2 * n * rows + 16);
+            let n = 1 + (rng.next_u32() % 140) as usize;
+            let rows = 1 + (rng.next_u32() % 20) as usize;
+            let bytes = (rng.next_u32() as usize) % (2 * n * rows + 16);
             // Any bytes: weight pairs with −128 on either row included.
-            let packed: Vec<u8> = (0..bytes).map(|_| rng.next() as u8).collect();
+            let packed: Vec<u8> = (0..bytes).map(|_| rng.next_u32() as u8).collect();
             let x: Vec<i16> = (0..n).map(|_| rng.code()).collect();
             let mut want = std::vec![7i32; rows];
             let mut got = want.clone();
@@ -519,12 +498,12 @@ pub(crate) mod tests {
     fn requantization_matches_an_independent_model() {
         let mut rng = Lcg(11);
         for case in 0..50_000 {
-            let x = (rng.next() as i32) >> (rng.next() % 28);
+            let x = (rng.next_u32() as i32) >> (rng.next_u32() % 28);
             let x = if case % 2 == 0 { x } else { -x };
-            let m = (1 << 30) + (rng.next() % (1 << 30)) as i32;
+            let m = (1 << 30) + (rng.next_u32() % (1 << 30)) as i32;
             let shift = match case % 10 {
-                0 => (rng.next() % 4) as i32,
-                _ => -((rng.next() % 32) as i32),
+                0 => (rng.next_u32() % 4) as i32,
+                _ => -((rng.next_u32() % 32) as i32),
             };
             let x = if shift > 0 { x >> 5 } else { x };
             assert_eq!(
@@ -615,13 +594,13 @@ pub(crate) mod tests {
             }
         }
         for _ in 0..200_000 {
-            let a = ((rng.next() << 1) as i32) >> (2 + rng.next() % 28);
-            let m = if rng.next() % 50 == 0 {
+            let a = ((rng.next_u32() << 1) as i32) >> (2 + rng.next_u32() % 28);
+            let m = if rng.next_u32() % 50 == 0 {
                 0
             } else {
-                (1 << 30) + (rng.next() % (1 << 30)) as i32
+                (1 << 30) + (rng.next_u32() % (1 << 30)) as i32
             };
-            let e = rng.next() % 32;
+            let e = rng.next_u32() % 32;
             check(a, m, e);
             check(a & !((1 << e.saturating_sub(1)) - 1), 1 << 30, e);
         }
@@ -634,30 +613,30 @@ pub(crate) mod tests {
         let mut rng = Lcg(21);
         let words = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         for case in 0..2000 {
-            let n = (rng.next() % 41) as usize;
+            let n = (rng.next_u32() % 41) as usize;
             let big = (1 << 30) - 1;
             let acc: Vec<i32> = (0..n)
-                .map(|_| match rng.next() % 4 {
-                    0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
-                    _ => (rng.next() % (1 << 29)) as i32 - (1 << 28),
+                .map(|_| match rng.next_u32() % 4 {
+                    0 => [big / 2, -big / 2, 0, 1][(rng.next_u32() % 4) as usize],
+                    _ => (rng.next_u32() % (1 << 29)) as i32 - (1 << 28),
                 })
                 .collect();
             let bias: Vec<i32> = acc
                 .iter()
-                .map(|a| match rng.next() % 3 {
+                .map(|a| match rng.next_u32() % 3 {
                     0 => big.min(big - a.abs()) * a.signum(),
-                    _ => (rng.next() % 4096) as i32 - 2048,
+                    _ => (rng.next_u32() % 4096) as i32 - 2048,
                 })
                 .collect();
             let m: Vec<i32> = (0..n)
-                .map(|_| match rng.next() % 5 {
+                .map(|_| match rng.next_u32() % 5 {
                     0 => 0,
                     1 => 1 << 30,
                     2 => i32::MAX,
-                    _ => (1 << 30) + (rng.next() >> 2) as i32,
+                    _ => (1 << 30) + (rng.next_u32() >> 2) as i32,
                 })
                 .collect();
-            let shift: Vec<i32> = (0..n).map(|_| -((rng.next() % 32) as i32)).collect();
+            let shift: Vec<i32> = (0..n).map(|_| -((rng.next_u32() % 32) as i32)).collect();
             let (b, m, s) = (words(&bias), words(&m), words(&shift));
             let mut want = std::vec![7i16; n];
             let mut got = want.clone();

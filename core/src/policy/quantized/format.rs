@@ -416,15 +416,15 @@ pub(crate) mod tests {
                 .push((0..rows * cols).map(|_| rng.weight()).collect());
             net.bias.push(
                 (0..rows)
-                    .map(|_| (rng.next() % 200_001) as i32 - 100_000)
+                    .map(|_| (rng.next_u32() % 200_001) as i32 - 100_000)
                     .collect(),
             );
             if l + 1 < n {
                 net.requant.push(
                     (0..rows)
                         .map(|_| {
-                            let m = (1 << 30) + (rng.next() % (1 << 30)) as i32;
-                            (m, -((6 + rng.next() % 8) as i32))
+                            let m = (1 << 30) + (rng.next_u32() % (1 << 30)) as i32;
+                            (m, -((6 + rng.next_u32() % 8) as i32))
                         })
                         .collect(),
                 );

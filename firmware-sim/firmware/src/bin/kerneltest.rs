@@ -28,22 +28,7 @@ use veer_core::policy::kernel::{
 };
 use veer_firmware::{out, println, Aligned};
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 33) as u32
-    }
-    fn weight(&mut self) -> i8 {
-        ((self.next() % 255) as i32 - 127) as i8
-    }
-    fn code(&mut self) -> i16 {
-        ((self.next() % 65535) as i32 - 32767) as i16
-    }
-}
+use veer_testkit::Lcg;
 
 const MAXW: usize = 256;
 static mut W: [i8; MAXW * MAXW] = [0; MAXW * MAXW];
@@ -70,15 +55,15 @@ fn main() -> ! {
     let mut rng = Lcg(7);
     let mut passed = 0u32;
     for case in 0..400u32 {
-        let rows = 1 + (rng.next() % 256) as usize;
-        let cols = 1 + (rng.next() % 128) as usize;
+        let rows = 1 + (rng.next_u32() % 256) as usize;
+        let cols = 1 + (rng.next_u32() % 128) as usize;
         // Extremes, in turn: ±127 and ±32767 at random; all +127 against +32767 (the largest
         // Σ wx, and the largest sum over the offset bytes, 128·255·32767); all −127 against
         // +32767 (the most negative Σ wx).
         let extreme = (case % 5 == 0).then_some(case / 5 % 3);
         let mixed = case % 5 == 1;
         for v in w[..rows * cols].iter_mut() {
-            *v = match (extreme, rng.next() % 2) {
+            *v = match (extreme, rng.next_u32() % 2) {
                 (Some(0), 0) | (Some(1), _) => 127,
                 (Some(_), _) => -127,
                 (None, _) => rng.weight(),
@@ -89,7 +74,7 @@ fn main() -> ! {
         // one spare code for the unaligned case.
         let mut xs = Aligned([0i16; MAXW + 2]);
         for v in xs.0.iter_mut().take(cols) {
-            *v = match (extreme, mixed, rng.next() % 3) {
+            *v = match (extreme, mixed, rng.next_u32() % 3) {
                 (Some(0), _, 0) | (Some(1 | 2), _, _) => 32767,
                 (Some(_), _, _) => -32767,
                 (None, true, 0) => 32767,
@@ -108,7 +93,7 @@ fn main() -> ! {
             let p = &mut packed[offset..offset + rp * cp];
             if raw {
                 let mut r = Lcg(u64::from(case));
-                p.iter_mut().for_each(|b| *b = r.next() as u8);
+                p.iter_mut().for_each(|b| *b = r.next_u32() as u8);
             } else if pack(&w[..rows * cols], rows, cols, p).is_err() {
                 mismatch("pack", case, rows, cols, offset, 0);
             }
@@ -181,7 +166,7 @@ fn requantization(rng: &mut Lcg) -> u32 {
     const N: usize = 64;
     let big = (1i32 << 30) - 1;
     for case in 0..400u32 {
-        let n = 1 + (rng.next() as usize) % N;
+        let n = 1 + (rng.next_u32() as usize) % N;
         // Every fourth case with the words at offset 1 (unaligned: the Rust loop instead).
         let o = usize::from(case % 4 == 3);
         let mut acc = [0i32; N];
@@ -190,21 +175,21 @@ fn requantization(rng: &mut Lcg) -> u32 {
         let (mut bias_w, mut m_w, mut shift_w) = (words(), words(), words());
         let (bias, m, shift) = (&mut bias_w.0[o..], &mut m_w.0[o..], &mut shift_w.0[o..]);
         for j in 0..n {
-            let a = match rng.next() % 4 {
-                0 => [big / 2, -big / 2, 0, 1][(rng.next() % 4) as usize],
-                _ => (rng.next() % (1 << 29)) as i32 - (1 << 28),
+            let a = match rng.next_u32() % 4 {
+                0 => [big / 2, -big / 2, 0, 1][(rng.next_u32() % 4) as usize],
+                _ => (rng.next_u32() % (1 << 29)) as i32 - (1 << 28),
             };
-            let b = match rng.next() % 3 {
+            let b = match rng.next_u32() % 3 {
                 0 => (big - a.abs()) * a.signum(),
-                _ => (rng.next() % 4096) as i32 - 2048,
+                _ => (rng.next_u32() % 4096) as i32 - 2048,
             };
-            let mj = match rng.next() % 5 {
+            let mj = match rng.next_u32() % 5 {
                 0 => 0,
                 1 => 1 << 30,
                 2 => i32::MAX,
-                _ => (1 << 30) + (rng.next() >> 2) as i32,
+                _ => (1 << 30) + (rng.next_u32() >> 2) as i32,
             };
-            let e = -((rng.next() % 32) as i32);
+            let e = -((rng.next_u32() % 32) as i32);
             acc[j] = a;
             bias[4 * j..4 * j + 4].copy_from_slice(&b.to_le_bytes());
             m[4 * j..4 * j + 4].copy_from_slice(&mj.to_le_bytes());
