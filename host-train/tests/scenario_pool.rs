@@ -6,6 +6,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 use veer_core::preset::RiskProfile;
+use veer_core::scenario_file::FileError;
 use veer_host::model::ModelKind;
 use veer_host::scenario::format::{FormatError, HEADER_LEN, RECORD_LEN};
 use veer_host::scenario::generator::Generator;
@@ -73,7 +74,7 @@ fn interrupted_and_resumed_build_is_byte_identical() {
     std::fs::write(&d, b"not a pool").unwrap();
     assert!(matches!(
         build_pool(&d, &opts),
-        Err(FormatError::BadMagic { .. })
+        Err(FormatError::File(FileError::BadMagic { .. }))
     ));
 
     // Records equal the generator's, in order.
@@ -165,22 +166,27 @@ fn reader_rejects_bad_files_with_typed_errors() {
     };
     let mut bad = good.clone();
     bad[..8].copy_from_slice(b"VEERXXXX");
-    assert!(matches!(write(&bad), Err(FormatError::BadMagic { .. })));
+    assert!(matches!(
+        write(&bad),
+        Err(FormatError::File(FileError::BadMagic { .. }))
+    ));
     let mut bad = good.clone();
     bad[8] = 9;
     assert!(matches!(
         write(&bad),
-        Err(FormatError::UnsupportedVersion { found: 9 })
+        Err(FormatError::File(FileError::UnsupportedVersion {
+            found: 9
+        }))
     ));
     let mut bad = good.clone();
     bad[30] ^= 0xff;
     assert!(matches!(
         write(&bad),
-        Err(FormatError::HeaderChecksum { .. })
+        Err(FormatError::File(FileError::HeaderChecksum { .. }))
     ));
     assert!(matches!(
         write(&good[..60]),
-        Err(FormatError::TruncatedHeader { len: 60 })
+        Err(FormatError::File(FileError::TruncatedHeader { len: 60 }))
     ));
     assert!(matches!(
         write(&good[..good.len() - 1]),

@@ -57,34 +57,10 @@ pub enum FormatError {
         /// The cause (shown in the message, so not also a `source`).
         error: std::io::Error,
     },
-    /// Shorter than a header.
-    #[error("truncated header: {len} bytes, a scenario file header has {HEADER_LEN}")]
-    TruncatedHeader {
-        /// The file's length.
-        len: u64,
-    },
-    /// Not a veer scenario file.
-    #[error("not a veer scenario file (magic {found:?}, expected {MAGIC:?})")]
-    BadMagic {
-        /// The first 8 bytes.
-        found: [u8; 8],
-    },
-    /// A format version this build does not read.
-    #[error(
-        "scenario file format version {found} is not supported (this build reads 1 and {FORMAT_VERSION})"
-    )]
-    UnsupportedVersion {
-        /// The version in the file.
-        found: u16,
-    },
-    /// The header's CRC-32 does not match.
-    #[error("header checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): corrupted header")]
-    HeaderChecksum {
-        /// Stored CRC.
-        stored: u32,
-        /// Computed CRC.
-        computed: u32,
-    },
+    /// What veer-core's reader rejects in the header's layout: shorter than a header, not a
+    /// scenario file, an unsupported version, a bad checksum (veer-core's messages).
+    #[error(transparent)]
+    File(FileError),
     /// An unknown file-kind byte.
     #[error("unknown file kind byte {0}")]
     UnknownKind(u8),
@@ -174,15 +150,15 @@ pub enum FormatError {
     },
 }
 
+/// Header errors keep veer-core's type and message; a record error becomes
+/// [`FormatError::BadRecord`], whose message leads with the record's index.
 impl From<FileError> for FormatError {
     fn from(e: FileError) -> Self {
         match e {
-            FileError::TruncatedHeader { len } => FormatError::TruncatedHeader { len: len as u64 },
-            FileError::BadMagic { found } => FormatError::BadMagic { found },
-            FileError::UnsupportedVersion { found } => FormatError::UnsupportedVersion { found },
-            FileError::HeaderChecksum { stored, computed } => {
-                FormatError::HeaderChecksum { stored, computed }
-            }
+            FileError::TruncatedHeader { .. }
+            | FileError::BadMagic { .. }
+            | FileError::UnsupportedVersion { .. }
+            | FileError::HeaderChecksum { .. } => FormatError::File(e),
             FileError::ShortRecord { index, .. }
             | FileError::ObstacleCount { index, .. }
             | FileError::Hits { index, .. } => FormatError::BadRecord {
@@ -490,27 +466,29 @@ mod tests {
         bad[0] = b'X';
         assert!(matches!(
             Header::from_bytes(&bad),
-            Err(FormatError::BadMagic { .. })
+            Err(FormatError::File(FileError::BadMagic { .. }))
         ));
         let mut bad = b;
         bad[8] = 9;
         assert!(matches!(
             Header::from_bytes(&bad),
-            Err(FormatError::UnsupportedVersion { found: 9 })
+            Err(FormatError::File(FileError::UnsupportedVersion {
+                found: 9
+            }))
         ));
         let mut bad = b;
         bad[70] ^= 1;
         assert!(matches!(
             Header::from_bytes(&bad),
-            Err(FormatError::HeaderChecksum { .. })
+            Err(FormatError::File(FileError::HeaderChecksum { .. }))
         ));
         assert!(matches!(
             Header::from_bytes(&b[..50]),
-            Err(FormatError::TruncatedHeader { len: 50 })
+            Err(FormatError::File(FileError::TruncatedHeader { len: 50 }))
         ));
         assert!(matches!(
             Header::from_bytes(b"hello"),
-            Err(FormatError::BadMagic { .. })
+            Err(FormatError::File(FileError::BadMagic { .. }))
         ));
         let other = Header { seed: 43, ..h };
         assert_eq!(h.first_difference(&other).map(|d| d.0), Some("seed"));

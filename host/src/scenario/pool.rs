@@ -23,6 +23,7 @@ use std::time::Instant;
 use veer_core::dynamics::Dynamics;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
+use veer_core::scenario_file::FileError;
 
 /// Records generated per chunk (one rayon task).
 pub const CHUNK: u64 = 1024;
@@ -128,9 +129,9 @@ fn open_for_append(path: &Path, want: &Header) -> Result<(File, u64, u64), Forma
         file.read_to_end(&mut head).map_err(io(path))?;
         if head[..] != expected[..head.len()] {
             // Not a torn header of this very build: a foreign or damaged file.
-            return Err(Header::from_bytes(&head)
-                .err()
-                .unwrap_or(FormatError::TruncatedHeader { len }));
+            return Err(Header::from_bytes(&head).err().unwrap_or(FormatError::File(
+                FileError::TruncatedHeader { len: len as usize },
+            )));
         }
         file.set_len(0).map_err(io(path))?;
         file.seek(SeekFrom::Start(0)).map_err(io(path))?;
