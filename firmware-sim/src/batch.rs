@@ -1,7 +1,7 @@
 //! Batches of closed-loop runs on threads, and their summary: veer's one evaluator.
 //!
 //! `veer-train eval`, the validation during training, `veer-sim run` and `veer-sim sweep` all play
-//! their scenarios through [`run_all`] (the [`closed_loop`](crate::closed_loop) with the given
+//! their scenarios through [`run_all`] (the [`closed_loop`] with the given
 //! sensor noise, none for validation) and summarise them with [`summary`] (veer-host's
 //! [`Summary`]: overall, per N_obst, per CR bin). Scenario i draws its sensor noise from random
 //! stream (seed, i), so the results do not depend on the number of threads.
