@@ -19,7 +19,8 @@
 //!   evaluator of veer-train and veer-sim.
 //! - [`host`]: actor and scenario files (through veer-host's readers), batches on threads,
 //!   summaries, traces, noise sweeps, plots; the `veer-sim` CLI (`run`, `sweep`, `maneuver`).
-//! - [`maneuver`]: open-loop runs and the standard ship maneuvering tests.
+//! - [`test_bench`]: the dynamics models open loop: fixed inputs and the standard ship
+//!   maneuvering tests (`veer-sim maneuver`).
 //!
 //! See the crate's README for the commands, noise models, determinism guarantee and formats.
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -37,4 +38,4 @@ pub mod batch;
 #[cfg(feature = "std")]
 pub mod host;
 #[cfg(feature = "std")]
-pub mod maneuver;
+pub mod test_bench;

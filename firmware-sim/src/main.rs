@@ -10,8 +10,8 @@ use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
 use veer_host::scenario::format::ReadRules;
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
-use veer_sim::maneuver::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 use veer_sim::sensor::SensorNoise;
+use veer_sim::test_bench::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 
 /// veer's simulator: the closed loop of a trained actor with sensor noise, noise sweeps, and
 /// open-loop maneuvers. Without a subcommand: the shipped point-mass actor on the shipped
@@ -262,7 +262,7 @@ fn request(a: &ManeuverArgs) -> Result<Request, String> {
             angle_deg: angle.unwrap_or(if ship { 35.0 } else { 5.0 }),
             propulsion,
             rate_deg_s: a.rudder_rate,
-            total_deg: maneuver::TURN_TOTAL_DEG,
+            total_deg: test_bench::TURN_TOTAL_DEG,
             max_duration: a.duration,
         })
     } else if let Some((amp, check)) = a.zigzag {
@@ -276,7 +276,7 @@ fn request(a: &ManeuverArgs) -> Result<Request, String> {
             check_deg: check,
             propulsion,
             rate_deg_s: a.rudder_rate,
-            checks: maneuver::ZIGZAG_CHECKS,
+            checks: test_bench::ZIGZAG_CHECKS,
             max_duration: a.duration,
         })
     } else {
@@ -308,7 +308,7 @@ fn request(a: &ManeuverArgs) -> Result<Request, String> {
 }
 
 /// Writes `samples` to `path` through a temporary file in the same directory, renamed at the end.
-fn write_file(path: &Path, samples: &[maneuver::Sample]) -> io::Result<()> {
+fn write_file(path: &Path, samples: &[test_bench::Sample]) -> io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -324,7 +324,7 @@ fn write_file(path: &Path, samples: &[maneuver::Sample]) -> io::Result<()> {
     let result = (|| {
         let f = fs::File::create(&tmp)?;
         let mut w = BufWriter::new(f);
-        maneuver::write_csv(&mut w, samples)?;
+        test_bench::write_csv(&mut w, samples)?;
         w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
         fs::rename(&tmp, path)
     })();
@@ -336,7 +336,7 @@ fn write_file(path: &Path, samples: &[maneuver::Sample]) -> io::Result<()> {
 
 fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), String> {
     let req = request(a)?;
-    let run = maneuver::run(&req).map_err(|e| e.to_string())?;
+    let run = test_bench::run(&req).map_err(|e| e.to_string())?;
     match &a.out {
         Some(path) => {
             write_file(path, &run.samples)
@@ -346,7 +346,7 @@ fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), String> {
         None => {
             let stdout = io::stdout();
             let mut w = BufWriter::new(stdout.lock());
-            maneuver::write_csv(&mut w, &run.samples)
+            test_bench::write_csv(&mut w, &run.samples)
                 .map_err(|e| format!("cannot write the CSV: {e}"))?;
             eprint!("{}", run.summary);
         }

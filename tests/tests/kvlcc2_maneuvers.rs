@@ -48,7 +48,7 @@
 //!   to this model's values so that any change of the model shows up.
 
 use veer_host::model::ModelKind;
-use veer_sim::maneuver::{
+use veer_sim::test_bench::{
     run, Inputs, Mode, Request, Run, Summary, TurnSpec, TurningSummary, ZigZagSpec, ZigZagSummary,
     TURN_TOTAL_DEG, ZIGZAG_CHECKS,
 };

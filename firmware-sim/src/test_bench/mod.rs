@@ -1,5 +1,10 @@
-//! Open-loop maneuvers: a model under fixed inputs, and the standard turning-circle and zig-zag
-//! tests (ITTC 7.5-04-02-01 practice) with their summary figures.
+//! The test bench of the dynamics models, open loop (`veer-sim maneuver`): a model under fixed
+//! inputs, and the standard turning-circle and zig-zag tests of ship maneuvering (ITTC
+//! 7.5-04-02-01 practice) with their summary figures, which check the KVLCC2 MMG model against
+//! its published trials (tests/tests/kvlcc2_maneuvers.rs). Not part of the closed loop.
+//!
+//! - `fixed`, `turning`, `zigzag`: the three modes; `report`: [`write_csv`] and the summaries'
+//!   text. They share this module's types and checks (`use super::*`).
 //!
 //! Everything is computed in memory: [`run`] validates the whole [`Request`] first, so a bad
 //! input gives an [`Error`] and no trajectory. [`write_csv`] writes `t,x,y,psi,u,v,r` (SI units,
@@ -30,6 +35,16 @@ use veer_core::dynamics::{
 };
 use veer_core::state::{Action, State};
 use veer_host::model::ModelKind;
+
+mod fixed;
+mod report;
+mod turning;
+mod zigzag;
+
+use fixed::fixed;
+pub use report::write_csv;
+use turning::turning;
+use zigzag::zigzag;
 
 /// Largest number of steps a request may produce (memory guard: 10⁷ rows ≈ 0.6 GB of CSV).
 pub const MAX_STEPS: u64 = 10_000_000;
@@ -549,90 +564,6 @@ fn angle_plant(
     Ok((plant, prop as f32, rate, cap))
 }
 
-fn fixed(
-    model: ModelKind,
-    models: &Models,
-    inputs: Inputs,
-    s0: State,
-    dt: f64,
-    steps: u64,
-) -> Result<Run, Error> {
-    let dtf = dt as f32;
-    let action = |au: f64, ar: f64| -> Result<Action, Error> {
-        let (au, ar) = (unit(au, "action a_u")?, unit(ar, "action a_r")?);
-        Action::new(au as f32, ar as f32).map_err(|e| Error(e.to_string()))
-    };
-    let samples = match (model, inputs) {
-        (ModelKind::Kvlcc2, i) => {
-            let m = ship_at(&models.ship, dtf);
-            let input = match i {
-                Inputs::Action { au, ar } => m.input(action(au, ar)?),
-                Inputs::Ship { rps, rudder_deg } => {
-                    if !(0.0..=10.0).contains(&finite(rps, "rps")?) {
-                        return err(format!("rps must lie in [0, 10] 1/s, got {rps}"));
-                    }
-                    Kvlcc2Input {
-                        n_p: rps as f32,
-                        delta: angle(rudder_deg, "rudder angle")?.to_radians() as f32,
-                    }
-                }
-                _ => return err("kvlcc2 takes --rps/--rudder-deg or --action"),
-            };
-            hold(&m, &input, s0, dt, steps)
-        }
-        (ModelKind::Robot, i) => {
-            let mut m = models.robot;
-            m.preset.dt = dtf;
-            let input = match i {
-                Inputs::Action { au, ar } => m.input(action(au, ar)?),
-                Inputs::Robot { force, steer_deg } => BicycleInput {
-                    tau_u: bounded(force, 1e6, "force")? as f32,
-                    delta: angle(steer_deg, "steering angle")?.to_radians() as f32,
-                },
-                _ => return err("robot takes --force/--steer-deg or --action"),
-            };
-            hold(&m, &input, s0, dt, steps)
-        }
-        (ModelKind::PointMass, i) => {
-            let mut m = models.point_mass;
-            m.preset.dt = dtf;
-            let input = match i {
-                Inputs::Action { au, ar } => m.input(action(au, ar)?),
-                Inputs::PointMass { force, torque } => PointMassInput {
-                    tau_u: bounded(force, 1e6, "force")? as f32,
-                    tau_r: bounded(torque, 1e6, "torque")? as f32,
-                },
-                _ => return err("point-mass takes --force/--torque or --action"),
-            };
-            hold(&m, &input, s0, dt, steps)
-        }
-    };
-    let last = samples
-        .last()
-        .copied()
-        .unwrap_or(Sample { t: 0.0, state: s0 });
-    Ok(Run {
-        model,
-        dt,
-        samples,
-        summary: Summary::Fixed(last),
-    })
-}
-
-fn hold<M: Dynamics>(m: &M, input: &M::Input, s0: State, dt: f64, steps: u64) -> Vec<Sample> {
-    let mut out = Vec::with_capacity(steps as usize + 1);
-    out.push(Sample { t: 0.0, state: s0 });
-    let mut s = s0;
-    for k in 1..=steps {
-        s = m.step(&s, input);
-        out.push(Sample {
-            t: time(k, dt),
-            state: s,
-        });
-    }
-    out
-}
-
 /// Start-frame coordinates of a sample: (advance, transfer towards `side`, heading change
 /// towards `side`, in degrees).
 fn frame(s: &State, s0: &State, side: f64) -> (f64, f64, f64) {
@@ -689,271 +620,6 @@ fn position_at(samples: &[Sample], side: f64, target: f64) -> Option<(f64, f64)>
         prev = Some((x, y, h));
     }
     None
-}
-
-#[allow(clippy::too_many_arguments)]
-fn turning(
-    model: ModelKind,
-    plant: &Plant,
-    s0: State,
-    dt: f64,
-    steps: u64,
-    angle_deg: f64,
-    prop: f32,
-    rate: Option<f64>,
-    total: f64,
-) -> Run {
-    let side = angle_deg.signum();
-    let cmd = angle_deg.to_radians();
-    let mut act = Actuator { angle: 0.0, rate };
-    let mut samples = vec![Sample { t: 0.0, state: s0 }];
-    let mut s = s0;
-    for k in 1..=steps {
-        let delta = act.advance(cmd, dt);
-        s = plant.step(&s, prop, delta as f32, dt);
-        samples.push(Sample {
-            t: time(k, dt),
-            state: s,
-        });
-        if frame(&s, &s0, side).2 >= total || !s.is_finite() {
-            break;
-        }
-    }
-    let at90 = crossing(&samples, side, 90.0);
-    let at180 = crossing(&samples, side, 180.0);
-    let steady = match (
-        position_at(&samples, side, total - 180.0),
-        position_at(&samples, side, total),
-    ) {
-        (Some(a), Some(b)) if total >= 360.0 => Some((b.0 - a.0).hypot(b.1 - a.1)),
-        _ => None,
-    };
-    let end = s.twist;
-    let summary = TurningSummary {
-        angle_deg,
-        advance: at90.map(|c| c.1),
-        transfer: at90.map(|c| c.2),
-        tactical_diameter: at180.map(|c| c.2),
-        steady_diameter: steady,
-        t90: at90.map(|c| c.0),
-        t180: at180.map(|c| c.0),
-        final_speed: f64::from(end.u).hypot(f64::from(end.v)),
-        final_r: f64::from(end.r),
-        length: length(model),
-    };
-    Run {
-        model,
-        dt,
-        samples,
-        summary: Summary::Turning(summary),
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn zigzag(
-    model: ModelKind,
-    plant: &Plant,
-    s0: State,
-    dt: f64,
-    steps: u64,
-    angle_deg: f64,
-    check: f64,
-    checks: u32,
-    prop: f32,
-    rate: Option<f64>,
-) -> Run {
-    let side = angle_deg.signum();
-    let amp = angle_deg.abs().to_radians();
-    let mut act = Actuator { angle: 0.0, rate };
-    let mut samples = vec![Sample { t: 0.0, state: s0 }];
-    let mut summary = ZigZagSummary {
-        angle_deg,
-        check_deg: check,
-        ..ZigZagSummary::default()
-    };
-    // Phase k: rudder to side·(−1)^k·amp, waiting for h·(−1)^k ≥ check. The step in which the
-    // heading passes the check is split at the (linearly interpolated) crossing time, so the
-    // reversal starts exactly there and not at the next sample.
-    let mut phase: u32 = 0;
-    let mut extreme = 0.0f64;
-    let mut t_extreme = 0.0f64;
-    let mut s = s0;
-    let mut h_prev = 0.0f64;
-    for k in 1..=steps {
-        let (t0, t) = (time(k - 1, dt), time(k, dt));
-        let sign = if phase % 2 == 0 { 1.0 } else { -1.0 };
-        let cmd = side * sign * amp;
-        let saved = act.angle;
-        let mut next = plant.step(&s, prop, act.advance(cmd, dt) as f32, dt);
-        if !next.is_finite() {
-            samples.push(Sample { t, state: next });
-            break;
-        }
-        let mut h = frame(&next, &s0, side).2;
-        // Track the extreme heading on the previous phase's side: its overshoot.
-        if phase >= 1 && -sign * h > -sign * extreme {
-            extreme = h;
-            t_extreme = t;
-        }
-        if sign * h >= check {
-            let w = if h != h_prev {
-                ((sign * check - h_prev) / (h - h_prev)).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            let tau = w * dt;
-            act.angle = saved;
-            let mid = if tau > 1e-9 {
-                plant.step(&s, prop, act.advance(cmd, tau) as f32, tau)
-            } else {
-                s
-            };
-            let t_check = t0 + tau;
-            if let Some(slot) = summary.t_checks.get_mut(phase as usize) {
-                *slot = Some(t_check);
-            }
-            if phase == 0 {
-                summary.t_first_check = Some(t_check);
-            } else if let (Some(o), Some(to)) = (
-                summary.overshoots.get_mut(phase as usize - 1),
-                summary.t_overshoots.get_mut(phase as usize - 1),
-            ) {
-                *o = Some(-sign * extreme - check);
-                *to = Some(t_extreme);
-            }
-            phase += 1;
-            extreme = frame(&mid, &s0, side).2;
-            t_extreme = t_check;
-            let rest = dt - tau;
-            next = if rest > 1e-9 {
-                plant.step(&mid, prop, act.advance(-cmd, rest) as f32, rest)
-            } else {
-                mid
-            };
-            h = frame(&next, &s0, side).2;
-            if sign * h > sign * extreme {
-                extreme = h;
-                t_extreme = t;
-            }
-        }
-        s = next;
-        samples.push(Sample { t, state: s });
-        if phase >= checks {
-            break;
-        }
-        h_prev = h;
-    }
-    // An overshoot whose extreme was passed before the run ended (heading turned back).
-    if phase >= 1 {
-        let prev_sign = if phase % 2 == 0 { -1.0 } else { 1.0 };
-        let h_end = frame(&s, &s0, side).2;
-        if prev_sign * h_end < prev_sign * extreme {
-            if let (Some(o), Some(to)) = (
-                summary.overshoots.get_mut(phase as usize - 1),
-                summary.t_overshoots.get_mut(phase as usize - 1),
-            ) {
-                if o.is_none() {
-                    *o = Some(prev_sign * extreme - check);
-                    *to = Some(t_extreme);
-                }
-            }
-        }
-    }
-    Run {
-        model,
-        dt,
-        samples,
-        summary: Summary::ZigZag(summary),
-    }
-}
-
-/// Writes the CSV: header `t,x,y,psi,u,v,r`, one row per sample (shortest round-trip decimals).
-pub fn write_csv<W: Write>(mut w: W, samples: &[Sample]) -> io::Result<()> {
-    writeln!(w, "t,x,y,psi,u,v,r")?;
-    for s in samples {
-        let (p, v) = (s.state.pose, s.state.twist);
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{}",
-            s.t, p.x, p.y, p.psi, v.u, v.v, v.r
-        )?;
-    }
-    w.flush()
-}
-
-fn dist(x: Option<f64>, length: Option<f64>) -> String {
-    match (x, length) {
-        (Some(x), Some(l)) => format!("{x:.1} m ({:.2} L_pp)", x / l),
-        (Some(x), None) => format!("{x:.3} m"),
-        (None, _) => "not reached".to_string(),
-    }
-}
-
-fn secs(t: Option<f64>) -> String {
-    t.map_or_else(|| "not reached".to_string(), |t| format!("{t:.1} s"))
-}
-
-impl fmt::Display for TurningSummary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let l = self.length;
-        writeln!(f, "turning circle, rudder {:+} deg", self.angle_deg)?;
-        writeln!(f, "  advance            {}", dist(self.advance, l))?;
-        writeln!(f, "  transfer           {}", dist(self.transfer, l))?;
-        writeln!(
-            f,
-            "  tactical diameter  {}",
-            dist(self.tactical_diameter, l)
-        )?;
-        writeln!(f, "  steady diameter    {}", dist(self.steady_diameter, l))?;
-        writeln!(f, "  time to 90 deg     {}", secs(self.t90))?;
-        writeln!(f, "  time to 180 deg    {}", secs(self.t180))?;
-        writeln!(
-            f,
-            "  final speed        {:.3} m/s, yaw rate {:.3} deg/s",
-            self.final_speed,
-            self.final_r.to_degrees()
-        )
-    }
-}
-
-impl fmt::Display for ZigZagSummary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let deg =
-            |x: Option<f64>| x.map_or_else(|| "not reached".to_string(), |x| format!("{x:.2} deg"));
-        writeln!(f, "zig-zag {:+}/{}", self.angle_deg, self.check_deg)?;
-        writeln!(
-            f,
-            "  time to 1st heading check  {}",
-            secs(self.t_first_check)
-        )?;
-        let names = ["1st", "2nd", "3rd"];
-        for ((name, o), t) in names.iter().zip(self.overshoots).zip(self.t_overshoots) {
-            writeln!(
-                f,
-                "  {name} overshoot angle       {} (at {})",
-                deg(o),
-                secs(t)
-            )?;
-        }
-        Ok(())
-    }
-}
-
-impl fmt::Display for Summary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Summary::Fixed(s) => {
-                let (p, v) = (s.state.pose, s.state.twist);
-                writeln!(
-                    f,
-                    "end t={} s: x={} m, y={} m, psi={} rad, u={} m/s, v={} m/s, r={} rad/s",
-                    s.t, p.x, p.y, p.psi, v.u, v.v, v.r
-                )
-            }
-            Summary::Turning(t) => t.fmt(f),
-            Summary::ZigZag(z) => z.fmt(f),
-        }
-    }
 }
 
 #[cfg(test)]
