@@ -13,7 +13,7 @@ use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::policy::Policy;
 use veer_core::scenario::Scenario;
-use veer_host::eval::{EpisodeResult, Summary};
+use veer_host::eval::{EpisodeResult, Summary, TraceRow};
 use veer_host::scenario::format::Record;
 
 /// A run that failed: the scenario's index and veer-core's reason (a policy or observation
@@ -56,6 +56,27 @@ where
             Ok((r, state))
         })
         .collect()
+}
+
+/// Scenario `index` (random stream (seed, index)) played alone, with its true trajectory: one
+/// row per control step and one at the end, for the plots.
+pub fn trace<P: Policy, D: Dynamics + Clone>(
+    controller: &Controller<P, D>,
+    scenario: &Scenario,
+    noise: &SensorNoise,
+    seed: u64,
+    index: usize,
+) -> Result<(RunResult, Vec<TraceRow>), RunError> {
+    let mut rows = Vec::new();
+    let r = closed_loop::run(controller, scenario, noise, seed, index as u64, |s| {
+        rows.push(TraceRow {
+            t: s.time,
+            agent: *s.agent,
+            obstacles: s.obstacles.to_vec(),
+        })
+    })
+    .map_err(|error| RunError { index, error })?;
+    Ok((r, rows))
 }
 
 /// The summary of `results` of `records` (same order), CR bins on a grid of `cells`.

@@ -7,26 +7,25 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use veer_core::baseline::BoxRules;
 use veer_core::controller::Controller;
-use veer_core::policy::Policy as _;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
-use veer_host::eval::TraceRow;
 use veer_host::model::{parse_profile, ModelKind};
 use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules};
-use veer_host::scenario::jsonl::{self, JsonScenario};
+use veer_host::scenario::jsonl;
 use veer_host::scenario::pool::{
     build_pool, write_atomically, write_scenario_file, BuildOptions, ScenarioFile,
 };
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
 use veer_host::scenario::stats::CrHistogram;
 use veer_host::scenario::validation;
-use veer_sim::closed_loop::AnyActor;
 use veer_sim::sensor::SensorNoise;
 use veer_train::baseline::box_stats;
 #[cfg(feature = "onnx")]
 use veer_train::export::onnx;
-use veer_train::export::ActorParams;
-use veer_train::gof::chi_square;
+#[cfg(not(feature = "onnx"))]
+use veer_train::export::NO_ONNX;
+use veer_train::export::{actor_bytes, any_actor, read_actor};
+use veer_train::gof::SamplerFit;
 use veer_train::train::{train, EnvKind, TrainConfig};
 
 #[derive(Parser, Debug)]
@@ -612,79 +611,32 @@ fn sample(a: Sample) -> Result<()> {
     )
     .with_context(|| format!("reading pool {}", a.pool.display()))?;
     let index = PoolIndex::build(&pool)?;
-    let cells = index.cells() as usize;
+    let cells = index.cells();
     let mut s = Sampler::new(index, &a.cr, &a.ratio, a.seed)?;
-    let mut counts = vec![0u64; 3 * (cells + 1)];
-    let mut drawn = Vec::new();
-    for _ in 0..a.count {
-        let (i, n, hits) = s.draw();
-        counts[(usize::from(n) - 1) * (cells + 1) + usize::from(hits)] += 1;
-        if a.out.is_some() {
-            drawn.push(i);
-        }
-    }
-    let target: Vec<f64> = s.target().iter().flatten().copied().collect();
-    let g = chi_square(&counts, &target);
+    let fit = SamplerFit::draw(&mut s, a.count, a.out.is_some());
+    let g = fit.gof;
     println!(
         "{} draws, {} {}: chi2 = {:.2}, df = {}, p = {:.4e} against the target (after renormalisation)",
         a.count, a.cr, ratio_str(&a.ratio), g.statistic, g.df, g.p_value
     );
-    let total = a.count.max(1) as f64;
-    let per_n = |n: usize| {
-        counts[(n - 1) * (cells + 1)..n * (cells + 1)]
-            .iter()
-            .sum::<u64>() as f64
-            / total
-    };
-    let mean_cr = counts
-        .iter()
-        .enumerate()
-        .map(|(i, &c)| c as f64 * (i % (cells + 1)) as f64 / cells as f64)
-        .sum::<f64>()
-        / total;
-    let weights = a.cr.weights(cells as u32)?;
+    let weights = a.cr.weights(cells)?;
     let nominal = weights
         .iter()
         .enumerate()
-        .map(|(k, w)| w * k as f64 / cells as f64)
+        .map(|(k, w)| w * k as f64 / f64::from(cells))
         .sum::<f64>()
         / weights.iter().sum::<f64>();
     println!(
         "N_obst shares {:.4} / {:.4} / {:.4}; mean CR {:.4} (the distribution's own mean {:.4})",
-        per_n(1),
-        per_n(2),
-        per_n(3),
-        mean_cr,
+        fit.share(1),
+        fit.share(2),
+        fit.share(3),
+        fit.mean_cr(),
         nominal
     );
     if let Some(out) = &a.out {
-        let h = *pool.header();
-        let mut bad = None;
-        write_atomically(out, |w| {
-            use std::io::Write;
-            for &i in &drawn {
-                match pool.record(i) {
-                    Ok(r) => {
-                        serde_json::to_writer(
-                            &mut *w,
-                            &JsonScenario::from_record(h.model, h.cells(), &r),
-                        )
-                        .map_err(std::io::Error::other)?;
-                        w.write_all(b"\n")?;
-                    }
-                    Err(e) => {
-                        let msg = e.to_string();
-                        bad = Some(e);
-                        return Err(std::io::Error::other(msg));
-                    }
-                }
-            }
-            Ok(())
-        })?;
-        if let Some(e) = bad {
-            return Err(e.into());
-        }
-        eprintln!("{}: {} scenarios", out.display(), drawn.len());
+        let n = jsonl::export_records(&pool, &fit.drawn, out)?;
+        eprintln!("{}: {n} scenarios", out.display());
     }
     Ok(())
 }
@@ -897,62 +849,6 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// Why an `.onnx` path is refused: ONNX is a build feature (on by default).
-#[cfg(not(feature = "onnx"))]
-const NO_ONNX: &str = "this veer-train was built without ONNX (the `onnx` feature, on by default)";
-
-/// Reads an actor file by extension: `.onnx` through the ONNX importer, else a veer weights file.
-fn read_actor(path: &std::path::Path, model: Option<ModelKind>) -> Result<ActorParams> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    if path.extension().is_some_and(|e| e == "onnx") {
-        #[cfg(not(feature = "onnx"))]
-        bail!("{}: {NO_ONNX} (model {model:?})", path.display());
-        #[cfg(feature = "onnx")]
-        onnx::import(&bytes, model.map_or("", |m| m.name()))
-            .with_context(|| format!("{}", path.display()))
-    } else {
-        ActorParams::from_weights_file(&bytes).with_context(|| format!("{}", path.display()))
-    }
-}
-
-/// The actor at `path` as veer-core actor bytes (`VEERACTR` or `VEERQACT`; an ONNX model becomes
-/// `VEERACTR`), checked to parse and to fit `model`'s observations.
-fn actor_bytes(path: &std::path::Path, model: ModelKind) -> Result<Vec<u8>> {
-    let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let bytes = if raw.starts_with(&veer_core::policy::quantized::MAGIC)
-        || raw.starts_with(&veer_core::policy::weights::MAGIC)
-    {
-        raw
-    } else {
-        read_actor(path, Some(model))?.to_weights_file()?
-    };
-    let actor =
-        AnyActor::from_bytes(&bytes).with_context(|| format!("reading {}", path.display()))?;
-    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
-    let name = actor.model();
-    if !name.is_empty() && name != model.name() {
-        bail!(
-            "{}: the actor is for {name:?}, the scenarios for {}",
-            path.display(),
-            model.name()
-        );
-    }
-    if actor.input_len() != obs_len {
-        bail!(
-            "{}: the actor takes {} inputs, {} observations have {obs_len}",
-            path.display(),
-            actor.input_len(),
-            model.name()
-        );
-    }
-    Ok(bytes)
-}
-
-/// The parsed actor of bytes [`actor_bytes`] checked.
-fn any_actor(bytes: &[u8]) -> Result<AnyActor<'_>> {
-    Ok(AnyActor::from_bytes(bytes)?)
-}
-
 fn eval_cmd(a: EvalArgs) -> Result<()> {
     let file = open_scenarios(&a.scenarios, rules(a.profile, a.file_preset))?;
     let (model, profile) = (file.header().model, a.profile.profile);
@@ -986,18 +882,12 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         });
         std::fs::create_dir_all(&dir)?;
         for (i, (r, scenario)) in records.iter().zip(&scenarios).take(a.plot).enumerate() {
-            let mut trace = Vec::new();
-            let res = veer_host::with_model!(model, profile, |m| veer_sim::closed_loop::run(
+            let (res, trace) = veer_host::with_model!(model, profile, |m| veer_sim::batch::trace(
                 &Controller::new(actor, m)?,
                 scenario,
                 &SensorNoise::NONE,
                 0,
-                i as u64,
-                |s| trace.push(TraceRow {
-                    t: s.time,
-                    agent: *s.agent,
-                    obstacles: s.obstacles.to_vec(),
-                })
+                i
             ))?;
             let path = dir.join(format!("trajectory-{i:04}.png"));
             let title = format!(

@@ -5,9 +5,9 @@
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
-use veer_train::gof::{chi_square, Gof};
+use veer_train::gof::{chi_square, Gof, SamplerFit};
 
-const DRAWS: usize = 200_000;
+const DRAWS: u64 = 200_000;
 
 fn pool() -> (tempfile::TempDir, PoolIndex) {
     let dir = tempfile::tempdir().unwrap();
@@ -21,23 +21,23 @@ fn pool() -> (tempfile::TempDir, PoolIndex) {
     (dir, PoolIndex::build(&f).unwrap())
 }
 
-/// Draw counts flattened over (n, hits), and the sampler's own target, flattened alike.
-/// Panics if the sampler had to renormalise (a level or an N missing from the pool).
+/// Draw counts flattened over (n, hits), and the sampler's own target, flattened alike
+/// (veer-train's `SamplerFit`, what `scenarios sample` prints). Panics if the sampler had to
+/// renormalise (a level or an N missing from the pool) or drew outside a cell's bucket.
 fn draw(ix: &PoolIndex, cr: &str, ratio: &str, seed: u64) -> (Vec<u64>, Vec<f64>) {
     let name = format!("{cr} {ratio}");
     let cr = CrDistribution::parse(cr).unwrap();
     let ratio = ObstacleRatio::parse(ratio).unwrap();
     let mut s = Sampler::new_quiet(ix.clone(), &cr, &ratio, seed).unwrap();
     assert!(s.warnings().is_empty(), "{name}: {:?}", s.warnings());
-    let cells = ix.cells() as usize + 1;
-    let mut counts = vec![0u64; 3 * cells];
-    for _ in 0..DRAWS {
-        let (i, n, hits) = s.draw();
+    // The bucket check on a replay of the same stream (draws are a pure function of the seed).
+    let mut replay = s.clone();
+    for _ in 0..1000 {
+        let (i, n, hits) = replay.draw();
         assert!(ix.bucket(n as usize, hits as usize).contains(&(i as u32)));
-        counts[(n as usize - 1) * cells + hits as usize] += 1;
     }
-    let target = s.target().iter().flatten().copied().collect();
-    (counts, target)
+    let fit = SamplerFit::draw(&mut s, DRAWS, false);
+    (fit.counts, fit.target)
 }
 
 fn report(what: &str, g: &Gof) {

@@ -15,7 +15,7 @@
 //! here, so the paths are `veer_sim::host::…`.
 
 use crate::batch;
-use crate::closed_loop::{self, AnyActor, ControlStep, RunResult};
+use crate::closed_loop::{AnyActor, ControlStep, RunResult};
 use crate::embedded;
 use crate::sensor::{NoiseError, SensorNoise};
 use std::fmt::Write as _;

@@ -99,17 +99,11 @@ pub fn trajectory(
         .scenarios
         .get(index)
         .ok_or_else(|| SimError::Usage(format!("no scenario {index}")))?;
-    let mut rows = Vec::new();
-    let r = with_model!(set.model, set.profile, |m| {
+    with_model!(set.model, set.profile, |m| {
         let c = Controller::new(policy, m).map_err(|error| SimError::Episode { index, error })?;
-        closed_loop::run(&c, scenario, noise, seed, index as u64, |s| {
-            rows.push(veer_host::eval::TraceRow {
-                t: s.time,
-                agent: *s.agent,
-                obstacles: s.obstacles.to_vec(),
-            })
+        batch::trace(&c, scenario, noise, seed, index).map_err(|e| SimError::Episode {
+            index: e.index,
+            error: e.error,
         })
-        .map_err(|error| SimError::Episode { index, error })?
-    });
-    Ok((r, rows))
+    })
 }

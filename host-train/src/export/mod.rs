@@ -1,4 +1,6 @@
-//! Actor export: veer's weights file (`VEERACTR`, read by veer-core without allocation) and ONNX.
+//! Actor export: veer's weights file (`VEERACTR`, read by veer-core without allocation) and ONNX;
+//! and actor files in: [`read_actor`] (by extension), [`actor_bytes`] (any actor file as
+//! veer-core bytes, checked against a model).
 //!
 //! [`ActorParams`] is the exchange type between the trainer, the files and the interchange
 //! formats: layer widths n₀ … n_L and the parameters in file order (per layer W row-major
@@ -9,7 +11,16 @@
 pub mod onnx;
 
 use anyhow::{bail, Context, Result};
+use std::path::Path;
 use veer_core::policy::weights::{self, Weights};
+use veer_core::policy::Policy as _;
+use veer_host::model::ModelKind;
+use veer_sim::closed_loop::AnyActor;
+
+/// Why an `.onnx` path is refused: ONNX is a build feature (on by default).
+#[cfg(not(feature = "onnx"))]
+pub const NO_ONNX: &str =
+    "this veer-train was built without ONNX (the `onnx` feature, on by default)";
 
 /// An MLP actor's shape and parameters in veer's file order.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,4 +100,56 @@ impl ActorParams {
         }
         (&[], &[])
     }
+}
+
+/// Reads an actor file by extension: `.onnx` through the ONNX importer, else a veer weights file.
+pub fn read_actor(path: &Path, model: Option<ModelKind>) -> Result<ActorParams> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if path.extension().is_some_and(|e| e == "onnx") {
+        #[cfg(not(feature = "onnx"))]
+        bail!("{}: {NO_ONNX} (model {model:?})", path.display());
+        #[cfg(feature = "onnx")]
+        onnx::import(&bytes, model.map_or("", |m| m.name()))
+            .with_context(|| format!("{}", path.display()))
+    } else {
+        ActorParams::from_weights_file(&bytes).with_context(|| format!("{}", path.display()))
+    }
+}
+
+/// The actor at `path` as veer-core actor bytes (`VEERACTR` or `VEERQACT`; an ONNX model becomes
+/// `VEERACTR`), checked to parse and to fit `model`'s observations.
+pub fn actor_bytes(path: &Path, model: ModelKind) -> Result<Vec<u8>> {
+    let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes = if raw.starts_with(&veer_core::policy::quantized::MAGIC)
+        || raw.starts_with(&veer_core::policy::weights::MAGIC)
+    {
+        raw
+    } else {
+        read_actor(path, Some(model))?.to_weights_file()?
+    };
+    let actor =
+        AnyActor::from_bytes(&bytes).with_context(|| format!("reading {}", path.display()))?;
+    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
+    let name = actor.model();
+    if !name.is_empty() && name != model.name() {
+        bail!(
+            "{}: the actor is for {name:?}, the scenarios for {}",
+            path.display(),
+            model.name()
+        );
+    }
+    if actor.input_len() != obs_len {
+        bail!(
+            "{}: the actor takes {} inputs, {} observations have {obs_len}",
+            path.display(),
+            actor.input_len(),
+            model.name()
+        );
+    }
+    Ok(bytes)
+}
+
+/// The parsed actor of bytes [`actor_bytes`] checked.
+pub fn any_actor(bytes: &[u8]) -> Result<AnyActor<'_>> {
+    Ok(AnyActor::from_bytes(bytes)?)
 }

@@ -136,11 +136,18 @@ pub enum JsonlError {
 
 /// Writes every record of `file` to `out` as JSONL (temp file + rename); returns the count.
 pub fn export(file: &ScenarioFile, out: &Path) -> Result<u64, JsonlError> {
+    let all: Vec<u64> = (0..file.len()).collect();
+    export_records(file, &all, out)
+}
+
+/// Writes records `indices` of `file` (in that order, repeats allowed) as JSON Lines to `out`,
+/// atomically; returns the number of lines.
+pub fn export_records(file: &ScenarioFile, indices: &[u64], out: &Path) -> Result<u64, JsonlError> {
     let h = *file.header();
     let mut first_err = None;
     write_atomically(out, |w| {
-        for r in file.records() {
-            match r {
+        for &i in indices {
+            match file.record(i) {
                 Ok(r) => {
                     let line = JsonScenario::from_record(h.model, h.cells(), &r);
                     serde_json::to_writer(&mut *w, &line).map_err(std::io::Error::other)?;
@@ -158,7 +165,7 @@ pub fn export(file: &ScenarioFile, out: &Path) -> Result<u64, JsonlError> {
         Some(f) => JsonlError::Format(f),
         None => e.into(),
     })?;
-    Ok(file.len())
+    Ok(indices.len() as u64)
 }
 
 /// What an import produced.
