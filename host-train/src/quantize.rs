@@ -493,44 +493,16 @@ fn round_code(v: f64) -> i8 {
 
 /// Lower Cholesky factor L of a symmetric positive-definite n × n matrix (A = LLᵀ), or `None`.
 fn cholesky_lower(a: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0f64; n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            let s: f64 = (0..j).map(|k| l[i * n + k] * l[j * n + k]).sum();
-            if i == j {
-                let d = a[i * n + i] - s;
-                if d <= 0.0 || !d.is_finite() {
-                    return None;
-                }
-                l[i * n + i] = d.sqrt();
-            } else {
-                l[i * n + j] = (a[i * n + j] - s) / l[j * n + j];
-            }
-        }
-    }
-    Some(l)
+    let m = nalgebra::DMatrix::from_row_slice(n, n, a);
+    let l = nalgebra::linalg::Cholesky::new(m)?.unpack();
+    Some(l.transpose().as_slice().to_vec())
 }
 
-/// A⁻¹ = L⁻ᵀL⁻¹ from A's lower Cholesky factor.
+/// A⁻¹ from A's lower Cholesky factor.
 fn inverse_from_cholesky(l: &[f64], n: usize) -> Vec<f64> {
-    // M = L⁻¹ by forward substitution, column by column.
-    let mut m = vec![0.0f64; n * n];
-    for c in 0..n {
-        for i in c..n {
-            let s: f64 = (c..i).map(|k| l[i * n + k] * m[k * n + c]).sum();
-            let rhs = if i == c { 1.0 } else { 0.0 };
-            m[i * n + c] = (rhs - s) / l[i * n + i];
-        }
-    }
-    let mut inv = vec![0.0f64; n * n];
-    for a in 0..n {
-        for b in 0..=a {
-            let v: f64 = (a..n).map(|k| m[k * n + a] * m[k * n + b]).sum();
-            inv[a * n + b] = v;
-            inv[b * n + a] = v;
-        }
-    }
-    inv
+    let l = nalgebra::DMatrix::from_row_slice(n, n, l);
+    let inv = nalgebra::linalg::Cholesky::pack_dirty(l).inverse();
+    inv.transpose().as_slice().to_vec()
 }
 
 /// How far the int8 actor's actions are from the f32 actor's on a set of observations.
