@@ -1,6 +1,7 @@
 //! What a run reports: the summary, the per-scenario table and CSV, traces.
 
 use super::*;
+use veer_core::obstacle::Obstacle;
 
 /// The summary of `results` of `set` (same order): overall, per N_obst, per CR bin.
 pub fn summary(set: &ScenarioSet, results: &[RunResult]) -> Summary {
@@ -119,31 +120,69 @@ impl TraceFormat {
                 out.push('\n');
             }
             TraceFormat::Jsonl => {
-                let _ = write!(
-                    out,
-                    "{{\"scenario\":{scenario},\"step\":{},\"t\":{},\"agent\":{{\"x\":{},\"y\":{},\"psi\":{},\"u\":{},\"v\":{},\"r\":{}}},\"action\":",
-                    s.step, s.time, a.pose.x, a.pose.y, a.pose.psi, a.twist.u, a.twist.v, a.twist.r
-                );
-                match s.action {
-                    Some(act) => {
-                        let _ = write!(out, "[{},{}]", act.au(), act.ar());
-                    }
-                    None => out.push_str("null"),
+                let obstacles = |list: &[Obstacle]| -> Vec<TraceObstacle> {
+                    list.iter()
+                        .map(|o| TraceObstacle {
+                            x: o.x,
+                            y: o.y,
+                            heading: o.psi,
+                            speed: o.speed,
+                        })
+                        .collect()
+                };
+                let line = TraceLine {
+                    scenario,
+                    step: s.step,
+                    t: s.time,
+                    agent: TraceAgent {
+                        x: a.pose.x,
+                        y: a.pose.y,
+                        psi: a.pose.psi,
+                        u: a.twist.u,
+                        v: a.twist.v,
+                        r: a.twist.r,
+                    },
+                    action: s.action.map(|act| [act.au(), act.ar()]),
+                    obstacles: obstacles(s.obstacles),
+                    measured: obstacles(s.measured),
+                };
+                // Plain data of finite f32s: serialising cannot fail.
+                if let Ok(json) = serde_json::to_string(&line) {
+                    out.push_str(&json);
                 }
-                for (name, list) in [("obstacles", s.obstacles), ("measured", s.measured)] {
-                    let _ = write!(out, ",\"{name}\":[");
-                    for (k, o) in list.iter().enumerate() {
-                        let sep = if k > 0 { "," } else { "" };
-                        let _ = write!(
-                            out,
-                            "{sep}{{\"x\":{},\"y\":{},\"heading\":{},\"speed\":{}}}",
-                            o.x, o.y, o.psi, o.speed
-                        );
-                    }
-                    out.push(']');
-                }
-                out.push_str("}\n");
+                out.push('\n');
             }
         }
     }
+}
+
+/// One line of a JSON Lines trace (serde_json writes it; field order as declared).
+#[derive(serde::Serialize)]
+struct TraceLine {
+    scenario: usize,
+    step: u32,
+    t: f32,
+    agent: TraceAgent,
+    /// `null` on the final line after the end.
+    action: Option<[f32; 2]>,
+    obstacles: Vec<TraceObstacle>,
+    measured: Vec<TraceObstacle>,
+}
+
+#[derive(serde::Serialize)]
+struct TraceAgent {
+    x: f32,
+    y: f32,
+    psi: f32,
+    u: f32,
+    v: f32,
+    r: f32,
+}
+
+#[derive(serde::Serialize)]
+struct TraceObstacle {
+    x: f32,
+    y: f32,
+    heading: f32,
+    speed: f32,
 }
