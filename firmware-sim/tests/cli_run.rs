@@ -339,30 +339,9 @@ fn run_picks_the_shipped_data_of_a_model_and_checks_profiles() {
 
 #[test]
 fn a_file_made_under_other_preset_values_is_refused_unless_accepted() {
-    use veer_core::risk::Grid;
-    use veer_host::model::ModelKind;
-    use veer_host::scenario::format::{FileKind, Header};
-    use veer_host::scenario::generator::Generator;
-    use veer_host::scenario::pool::write_scenario_file;
     let dir = tempfile::tempdir().unwrap();
     let stale = dir.path().join("stale.val");
-    let mut preset = ModelKind::PointMass.preset();
-    preset.t_lim = 12.0;
-    let g = Generator::new(
-        veer_core::dynamics::PointMass::default(),
-        Grid::default(),
-        5,
-    );
-    let records: Vec<_> = (0..10).map(|i| g.record(i)).collect();
-    let h = Header::with_preset(
-        FileKind::Validation,
-        ModelKind::PointMass,
-        &preset,
-        Grid::default(),
-        5,
-        10,
-    );
-    write_scenario_file(&stale, &h, &records).unwrap();
+    veer_testkit::scenarios::stale_validation_set(&stale, |p| p.t_lim = 12.0);
     let out = veer_sim(&["run", "--scenarios", s(&stale)]);
     fails(
         &out,

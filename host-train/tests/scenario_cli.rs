@@ -230,30 +230,9 @@ fn cli_happy_paths_and_errors() {
 
 #[test]
 fn a_file_made_under_other_preset_values_is_refused_unless_accepted() {
-    use veer_core::risk::Grid;
-    use veer_host::model::ModelKind;
-    use veer_host::scenario::format::{FileKind, Header};
-    use veer_host::scenario::generator::Generator;
-    use veer_host::scenario::pool::write_scenario_file;
     let dir = tempfile::tempdir().unwrap();
     let stale = dir.path().join("stale.val");
-    let mut preset = ModelKind::PointMass.preset();
-    preset.r_coll = 2.5;
-    let g = Generator::new(
-        veer_core::dynamics::PointMass::default(),
-        Grid::default(),
-        5,
-    );
-    let records: Vec<_> = (0..10).map(|i| g.record(i)).collect();
-    let h = Header::with_preset(
-        FileKind::Validation,
-        ModelKind::PointMass,
-        &preset,
-        Grid::default(),
-        5,
-        10,
-    );
-    write_scenario_file(&stale, &h, &records).unwrap();
+    veer_testkit::scenarios::stale_validation_set(&stale, |p| p.r_coll = 2.5);
     let s = stale.to_str().unwrap();
     fails(&["pool", "stats", s], "r_coll is 2.5 in the file but 3.0");
     fails(

@@ -2,7 +2,8 @@
 //!
 //! Test data for veer's tests, defined once: a tiny linear congruential generator (no
 //! dependency, reproducible everywhere, `no_std` so the firmware's kernel test uses it too) and,
-//! with the `actors` feature, deterministic random actor files of any shape. Not for anything
+//! with the `actors` feature, deterministic random actor files of any shape, and with
+//! `scenarios`, scenario files that readers must refuse. Not for anything
 //! but tests: the LCG is no statistical generator (veer's random processes use
 //! `veer_core::rng`).
 #![no_std]
@@ -11,6 +12,8 @@
 
 #[cfg(feature = "actors")]
 pub mod actors;
+#[cfg(feature = "scenarios")]
+pub mod scenarios;
 
 /// Knuth's MMIX LCG, s ← 6364136223846793005·s + 1442695040888963407 (mod 2⁶⁴); every draw
 /// advances it once and reads the new state.
