@@ -280,11 +280,9 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
             .collect();
         let row_scale: Vec<f64> = (0..rows)
             .map(|j| {
-                let max = folded[j * cols..(j + 1) * cols]
-                    .iter()
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                if max > 0.0 {
-                    max / f64::from(quantized::WEIGHT_MAX)
+                let s = int8_step(folded[j * cols..(j + 1) * cols].iter().copied());
+                if s > 0.0 {
+                    s
                 } else {
                     1.0
                 }
@@ -390,20 +388,29 @@ pub fn quantize(actor: &ActorParams, calibration: &Observations) -> Result<Vec<u
     Ok(out)
 }
 
+/// The int8 grid rule, in one place: a weight row w is quantized in steps of
+/// s = max_i |w_i| / 127 (`WEIGHT_MAX`), so its codes w_i / s round into [−127, 127] and its
+/// largest weight is ±127·s. Quantization-aware training applies it in f32 (`Mlp::project_int8`),
+/// the quantizer and its check in f64; 0 for an all-zero row.
+pub fn int8_step<F: num_traits::Float>(row: impl IntoIterator<Item = F>) -> F {
+    let max = row.into_iter().fold(F::zero(), |m, v| m.max(v.abs()));
+    // 127 is exact in every float type.
+    max / F::from(quantized::WEIGHT_MAX).unwrap_or_else(F::one)
+}
+
 /// Whether every weight matrix of `actor` is on its per-row int8 grid, as quantization-aware
 /// training leaves it (`veer-train train --qat-from`): each W_ji / s_j, with s_j = max_i |W_ji| / 127,
 /// within 10⁻³ of an integer (f32 rounding of the grid points is ≈ 10⁻⁵; a trained f32 actor
 /// misses by up to 0.5 on almost every row).
 pub fn on_int8_grid(actor: &ActorParams) -> bool {
-    let q_max = f64::from(quantized::WEIGHT_MAX);
     (0..actor.widths.len() - 1).all(|l| {
         let (w, b) = actor.layer(l);
         let cols = w.len() / b.len().max(1);
         w.chunks(cols.max(1)).all(|row| {
-            let max = row.iter().fold(0.0f64, |m, &v| m.max(f64::from(v).abs()));
-            max == 0.0
+            let s = int8_step(row.iter().map(|&v| f64::from(v)));
+            s == 0.0
                 || row.iter().all(|&v| {
-                    let q = f64::from(v) / (max / q_max);
+                    let q = f64::from(v) / s;
                     (q - q.round()).abs() <= 1e-3
                 })
         })

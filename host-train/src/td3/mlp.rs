@@ -246,13 +246,11 @@ impl Mlp {
     /// q_ji = W_ji / s_j is an integer in [−127, 127] and the row's largest weight is ±127·s_j.
     /// Biases and padding are copied. A projected network projects onto the same codes.
     pub fn project_int8(&self, src: &[f32], dst: &mut [f32]) {
-        let q_max = f32::from(veer_core::policy::quantized::WEIGHT_MAX);
         dst.copy_from_slice(src);
         for l in &self.layers {
             for o in 0..l.n {
-                let max = (0..l.k).fold(0.0f32, |m, i| m.max(src[l.at(o, i)].abs()));
-                if max > 0.0 {
-                    let s = max / q_max;
+                let s = crate::quantize::int8_step((0..l.k).map(|i| src[l.at(o, i)]));
+                if s > 0.0 {
                     for i in 0..l.k {
                         let at = l.at(o, i);
                         dst[at] = (src[at] / s).round() * s;
