@@ -105,14 +105,19 @@ impl ActorParams {
 /// Reads an actor file by extension: `.onnx` through the ONNX importer, else a veer weights file.
 pub fn read_actor(path: &Path, model: Option<ModelKind>) -> Result<ActorParams> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    parse_actor(path, &bytes, model)
+}
+
+/// [`read_actor`] on bytes already read from `path` (the extension chooses the format).
+fn parse_actor(path: &Path, bytes: &[u8], model: Option<ModelKind>) -> Result<ActorParams> {
     if path.extension().is_some_and(|e| e == "onnx") {
         #[cfg(not(feature = "onnx"))]
         bail!("{}: {NO_ONNX} (model {model:?})", path.display());
         #[cfg(feature = "onnx")]
-        onnx::import(&bytes, model.map_or("", |m| m.name()))
+        onnx::import(bytes, model.map_or("", |m| m.name()))
             .with_context(|| format!("{}", path.display()))
     } else {
-        ActorParams::from_weights_file(&bytes).with_context(|| format!("{}", path.display()))
+        ActorParams::from_weights_file(bytes).with_context(|| format!("{}", path.display()))
     }
 }
 
@@ -125,7 +130,7 @@ pub fn actor_bytes(path: &Path, model: ModelKind) -> Result<Vec<u8>> {
     {
         raw
     } else {
-        read_actor(path, Some(model))?.to_weights_file()?
+        parse_actor(path, &raw, Some(model))?.to_weights_file()?
     };
     let actor =
         AnyActor::from_bytes(&bytes).with_context(|| format!("reading {}", path.display()))?;
