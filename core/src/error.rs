@@ -83,9 +83,6 @@ impl fmt::Display for Error {
 }
 
 #[cfg(feature = "std")]
-extern crate std;
-
-#[cfg(feature = "std")]
 impl std::error::Error for Error {}
 
 /// Returns `Ok(x)` if `x` is finite, else [`Error::NonFinite`] naming `what`.

@@ -6,6 +6,7 @@
 //! - [`dynamics`]: the [`Dynamics`](dynamics::Dynamics) trait with the paper's fixed-step update
 //!   and three models: [`PointMass`](dynamics::PointMass), [`Bicycle`](dynamics::Bicycle) (the
 //!   mobile robot) and [`Kvlcc2`](dynamics::Kvlcc2) (the MMG tanker).
+//! - [`model`]: the three models by name ([`ModelKind`](model::ModelKind)).
 //! - [`obstacle`]: linear (constant-velocity) obstacles.
 //! - [`cpa`]: DCPA/TCPA, by the zero-input prediction and in closed form for straight lines.
 //! - [`observation`]: the paper's state vector with N_max = 3 slots.
@@ -48,6 +49,7 @@ pub mod episode;
 pub mod error;
 mod limits;
 pub mod math;
+pub mod model;
 pub mod observation;
 pub mod obstacle;
 pub mod policy;
@@ -58,5 +60,8 @@ pub mod rng;
 pub mod scenario;
 pub mod scenario_file;
 pub mod state;
+
+#[cfg(feature = "std")]
+extern crate std;
 
 pub use error::Error;

@@ -1,15 +1,17 @@
 //! The byte layout of veer's scenario files (pools and validation sets, magic `VEERSCEN`):
-//! encoding and decoding of the 96-byte header and the 60-byte records, without std.
+//! encoding and decoding of the 96-byte [`Header`] and the 60-byte [`Record`]s, without std.
 //!
 //! [docs/formats.md](../../docs/formats.md) is the one description of the format; this module is
-//! its one implementation at the byte level, shared by veer-train (`scenario::format`, which adds
-//! the file-level checks, model names and error messages) and the firmware (which decodes the
-//! embedded validation set). Decoding checks only what it must to return sound values: lengths,
-//! magic, version and CRC-32 of the header; N_obst and hits of a record. Everything else (file
-//! kind, model name, record size, grid) is returned raw for the caller to judge.
+//! its one implementation, shared by veer-host (`scenario::format`, which adds the file-level
+//! checks: kind and model expected, record count, the preset in force) and the firmware (which
+//! decodes the embedded validation set). [`Header::decode`] returns a validated header (layout,
+//! CRC-32, every field known and in bounds, see [`Header::check`]); [`Record::from_bytes`] checks
+//! N_obst and hits, and [`Record::scenario`] the scenario itself.
 
+use crate::model::ModelKind;
 use crate::obstacle::Obstacle;
-use crate::preset::RiskProfile;
+use crate::preset::{Interval, Preset, RiskProfile};
+use crate::risk::Grid;
 use crate::scenario::{Scenario, MAX_OBSTACLES};
 use crate::state::State;
 use core::fmt;
@@ -26,39 +28,121 @@ pub const RECORD_LEN: usize = 60;
 /// Length of the NUL-padded model name field.
 pub const MODEL_NAME_LEN: usize = 16;
 
-/// The header's fields as stored (docs/formats.md has the byte layout).
+/// Grid cells at most: a record stores its hits as a u16.
+pub const MAX_GRID_CELLS: u32 = u16::MAX as u32;
+
+/// What a scenario file holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum FileKind {
+    /// A Monte Carlo pool: record i generated from (seed, i).
+    Pool = 1,
+    /// A validation set: a fixed, stratified list.
+    Validation = 2,
+}
+
+impl FileKind {
+    /// The kind of a stored byte.
+    pub const fn from_byte(b: u8) -> Option<Self> {
+        match b {
+            1 => Some(FileKind::Pool),
+            2 => Some(FileKind::Validation),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for FileKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            FileKind::Pool => "pool",
+            FileKind::Validation => "validation set",
+        })
+    }
+}
+
+/// A scenario file's header, validated: every value is one this build can use (docs/formats.md
+/// has the byte layout). [`Header::decode`] returns only such headers; [`Header::check`] holds a
+/// header about to be written to the same rules.
+///
+/// Invariants (checked by [`Header::check`]): Δt, t_lim and R_coll finite and > 0; every range
+/// finite with lo ≤ hi; the grid at most [`MAX_GRID_CELLS`] cells.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawHeader {
-    /// File-kind byte: 1 pool, 2 validation set.
-    pub kind: u8,
-    /// The risk profile the records were made under ([`RiskProfile::code`]).
-    pub profile: u8,
-    /// The model name, NUL-padded.
-    pub model: [u8; MODEL_NAME_LEN],
-    /// Simulation step Δt, s.
+pub struct Header {
+    /// Pool or validation set.
+    pub kind: FileKind,
+    /// The dynamics model.
+    pub model: ModelKind,
+    /// The risk profile the records (placement and CR) were made under.
+    pub profile: RiskProfile,
+    /// Simulation step Δt, s (changes CR).
     pub dt: f32,
-    /// Risk horizon t_lim, s.
+    /// Risk horizon t_lim, s (changes CR and the meeting times).
     pub t_lim: f32,
-    /// Collision radius R_coll, m.
+    /// Collision radius R_coll, m (changes CR).
     pub r_coll: f32,
-    /// Grid points along a_u.
-    pub grid_u: u16,
-    /// Grid points along a_r.
-    pub grid_r: u16,
-    /// u₀ lo, hi; r₀ lo, hi; obstacle speed lo, hi.
-    pub ranges: [f32; 6],
-    /// The seed.
+    /// The action grid (its cells are the CR denominator).
+    pub grid: Grid,
+    /// Initial surge range, m/s.
+    pub u0: Interval,
+    /// Initial yaw-rate range, 1/s.
+    pub r0: Interval,
+    /// Obstacle speed range, m/s.
+    pub obstacle_speed: Interval,
+    /// The seed the records were generated or drawn with.
     pub seed: u64,
-    /// Record size, bytes (this build reads [`RECORD_LEN`]).
-    pub record_len: u16,
     /// Version of the generation algorithm.
     pub generator: u16,
-    /// Number of records, or 0 for a streamed pool.
+    /// Number of records, or 0 for a streamed pool (count taken from the file length).
     pub count: u64,
 }
 
-/// What [`RawHeader::decode`] and [`Record::from_bytes`] reject.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A header value, for messages that name what differs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// A file kind.
+    Kind(FileKind),
+    /// A model.
+    Model(ModelKind),
+    /// A risk profile.
+    Profile(RiskProfile),
+    /// A real value.
+    Real(f32),
+    /// A range.
+    Range(Interval),
+    /// A grid.
+    Grid(Grid),
+    /// A count, seed or version.
+    Int(u64),
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Kind(k) => write!(f, "{k}"),
+            Value::Model(m) => write!(f, "{m}"),
+            Value::Profile(p) => f.write_str(p.name()),
+            Value::Real(x) => write!(f, "{x:?}"),
+            Value::Range(r) => write!(f, "[{:?}, {:?}]", r.lo, r.hi),
+            Value::Grid(g) => write!(f, "{}x{}", g.n_u(), g.n_r()),
+            Value::Int(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+/// The first header field in which two headers differ: its name and both values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Difference {
+    /// The field, as docs/formats.md names it (`dt`, `u0 range`, `seed`, ...).
+    pub field: &'static str,
+    /// Its value in the file.
+    pub file: Value,
+    /// The value wanted (the preset's or the command's).
+    pub want: Value,
+}
+
+/// What [`Header::decode`], [`Header::check`] and [`Record::from_bytes`] reject.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FileError {
     /// Shorter than a header (and starting like one).
     TruncatedHeader {
@@ -81,6 +165,47 @@ pub enum FileError {
         stored: u32,
         /// Computed CRC.
         computed: u32,
+    },
+    /// An unknown file-kind byte.
+    UnknownKind {
+        /// The byte.
+        found: u8,
+    },
+    /// A model name this build does not know.
+    UnknownModel {
+        /// The NUL-padded name field.
+        found: [u8; MODEL_NAME_LEN],
+    },
+    /// A risk-profile byte this build does not know.
+    UnknownProfile {
+        /// The byte.
+        found: u8,
+    },
+    /// A record size other than [`RECORD_LEN`].
+    RecordSize {
+        /// The stored size.
+        found: u16,
+    },
+    /// An empty grid, or one of more than [`MAX_GRID_CELLS`] cells.
+    BadGrid {
+        /// Points along a_u.
+        n_u: u16,
+        /// Points along a_r.
+        n_r: u16,
+    },
+    /// Δt, t_lim or R_coll not finite and > 0.
+    BadValue {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// A range not finite with lo ≤ hi.
+    BadRange {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        range: Interval,
     },
     /// Record `index` is shorter than [`RECORD_LEN`].
     ShortRecord {
@@ -119,6 +244,12 @@ impl FileError {
     }
 }
 
+/// The model-name field up to its first NUL, if it is UTF-8.
+fn name_of(field: &[u8; MODEL_NAME_LEN]) -> Option<&str> {
+    let end = field.iter().position(|&c| c == 0).unwrap_or(MODEL_NAME_LEN);
+    field.get(..end).and_then(|n| core::str::from_utf8(n).ok())
+}
+
 /// Record errors print their reason only (the caller adds `record {index}: `).
 impl fmt::Display for FileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -139,6 +270,37 @@ impl fmt::Display for FileError {
                 f,
                 "header checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): corrupted header"
             ),
+            FileError::UnknownKind { found } => write!(
+                f,
+                "header: unknown file kind byte {found} (1 = pool, 2 = validation set)"
+            ),
+            FileError::UnknownModel { found } => match name_of(found) {
+                Some(name) => write!(
+                    f,
+                    "header: unknown model `{name}` (expected one of: point-mass, robot, kvlcc2)"
+                ),
+                None => write!(f, "header: model name {found:?} is not UTF-8"),
+            },
+            FileError::UnknownProfile { found } => write!(
+                f,
+                "header: unknown risk profile byte {found} (0 = paper-text, 1 = authors)"
+            ),
+            FileError::RecordSize { found } => write!(
+                f,
+                "header: record size {found}, this build reads {RECORD_LEN}"
+            ),
+            FileError::BadGrid { n_u, n_r } => write!(
+                f,
+                "header: grid {n_u}x{n_r} must have 1 to {MAX_GRID_CELLS} cells"
+            ),
+            FileError::BadValue { field, value } => {
+                write!(f, "header: {field} is {value:?}, must be finite and > 0")
+            }
+            FileError::BadRange { field, range } => write!(
+                f,
+                "header: {field} is {}, must be finite with lo <= hi",
+                Value::Range(*range)
+            ),
             FileError::ShortRecord { len, .. } => {
                 write!(f, "{len} bytes, a record has {RECORD_LEN}")
             }
@@ -150,8 +312,6 @@ impl fmt::Display for FileError {
     }
 }
 
-#[cfg(feature = "std")]
-extern crate std;
 #[cfg(feature = "std")]
 impl std::error::Error for FileError {}
 
@@ -182,37 +342,82 @@ fn put(b: &mut [u8], at: usize, src: &[u8]) {
     }
 }
 
-impl RawHeader {
-    /// The model name up to its first NUL (empty if it is not UTF-8).
-    pub fn model_name(&self) -> &str {
-        let end = self
-            .model
-            .iter()
-            .position(|&c| c == 0)
-            .unwrap_or(MODEL_NAME_LEN);
-        self.model
-            .get(..end)
-            .and_then(|n| core::str::from_utf8(n).ok())
-            .unwrap_or("")
+/// The model-name field for `name` (NUL-padded; every model name fits).
+fn model_field(name: &str) -> [u8; MODEL_NAME_LEN] {
+    let mut m = [0u8; MODEL_NAME_LEN];
+    for (d, s) in m.iter_mut().zip(name.bytes()) {
+        *d = s;
     }
+    m
+}
 
-    /// The model-name field for `name` (NUL-padded, cut at [`MODEL_NAME_LEN`] bytes).
-    pub fn model_field(name: &str) -> [u8; MODEL_NAME_LEN] {
-        let mut m = [0u8; MODEL_NAME_LEN];
-        for (d, s) in m.iter_mut().zip(name.bytes()) {
-            *d = s;
+impl Header {
+    /// The header of a file of `model` made under the preset `p` (its Δt, t_lim, R_coll, ranges
+    /// and profile) with `grid`.
+    pub fn with_preset(
+        kind: FileKind,
+        model: ModelKind,
+        p: &Preset,
+        grid: Grid,
+        seed: u64,
+        generator: u16,
+        count: u64,
+    ) -> Self {
+        Header {
+            kind,
+            model,
+            profile: p.profile,
+            dt: p.dt,
+            t_lim: p.t_lim,
+            r_coll: p.r_coll,
+            grid,
+            u0: p.u0,
+            r0: p.r0,
+            obstacle_speed: p.obstacle_speed,
+            seed,
+            generator,
+            count,
         }
-        m
     }
 
-    /// The risk profile, if the byte names one.
-    pub fn risk_profile(&self) -> Option<RiskProfile> {
-        RiskProfile::from_code(self.profile)
+    /// The model's SPEC preset under the file's profile.
+    pub fn preset(&self) -> Preset {
+        self.model.preset().with_profile(self.profile)
     }
 
-    /// Grid cells N_u · N_r.
+    /// Grid cells N_u · N_r (the CR denominator).
     pub fn cells(&self) -> u32 {
-        u32::from(self.grid_u) * u32::from(self.grid_r)
+        self.grid.cells()
+    }
+
+    /// Checks the invariants of the type's docs: what [`Header::decode`] guarantees and every
+    /// writer checks before writing.
+    pub fn check(&self) -> Result<(), FileError> {
+        if self.grid.cells() > MAX_GRID_CELLS {
+            return Err(FileError::BadGrid {
+                n_u: self.grid.n_u(),
+                n_r: self.grid.n_r(),
+            });
+        }
+        for (field, value) in [
+            ("dt", self.dt),
+            ("t_lim", self.t_lim),
+            ("r_coll", self.r_coll),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(FileError::BadValue { field, value });
+            }
+        }
+        for (field, range) in [
+            ("u0 range", self.u0),
+            ("r0 range", self.r0),
+            ("obstacle speed range", self.obstacle_speed),
+        ] {
+            if !(range.lo.is_finite() && range.hi.is_finite() && range.lo <= range.hi) {
+                return Err(FileError::BadRange { field, range });
+            }
+        }
+        Ok(())
     }
 
     /// The 96 header bytes, with [`MAGIC`], [`FORMAT_VERSION`] and the CRC-32 of bytes 0..92.
@@ -220,18 +425,20 @@ impl RawHeader {
         let mut b = [0u8; HEADER_LEN];
         put(&mut b, 0, &MAGIC);
         put(&mut b, 8, &FORMAT_VERSION.to_le_bytes());
-        put(&mut b, 10, &[self.kind, self.profile]);
-        put(&mut b, 12, &self.model);
+        put(&mut b, 10, &[self.kind as u8, self.profile.code()]);
+        put(&mut b, 12, &model_field(self.model.name()));
         for (i, v) in [self.dt, self.t_lim, self.r_coll].iter().enumerate() {
             put(&mut b, 28 + 4 * i, &v.to_le_bytes());
         }
-        put(&mut b, 40, &self.grid_u.to_le_bytes());
-        put(&mut b, 42, &self.grid_r.to_le_bytes());
-        for (i, v) in self.ranges.iter().enumerate() {
-            put(&mut b, 44 + 4 * i, &v.to_le_bytes());
+        put(&mut b, 40, &self.grid.n_u().to_le_bytes());
+        put(&mut b, 42, &self.grid.n_r().to_le_bytes());
+        let ranges = [self.u0, self.r0, self.obstacle_speed];
+        for (i, r) in ranges.iter().enumerate() {
+            put(&mut b, 44 + 8 * i, &r.lo.to_le_bytes());
+            put(&mut b, 48 + 8 * i, &r.hi.to_le_bytes());
         }
         put(&mut b, 68, &self.seed.to_le_bytes());
-        put(&mut b, 76, &self.record_len.to_le_bytes());
+        put(&mut b, 76, &(RECORD_LEN as u16).to_le_bytes());
         put(&mut b, 78, &self.generator.to_le_bytes());
         put(&mut b, 80, &self.count.to_le_bytes());
         let crc = crc32fast::hash(b.get(..92).unwrap_or(&[]));
@@ -239,9 +446,9 @@ impl RawHeader {
         b
     }
 
-    /// Decodes the header at the start of `file`, checking its length, magic, version and
-    /// CRC-32 (in that order; a short input that does not start like the magic is
-    /// [`FileError::BadMagic`]).
+    /// Decodes and validates the header at the start of `file`: length, magic, version, CRC-32
+    /// (in that order; a short input that does not start like the magic is
+    /// [`FileError::BadMagic`]), then kind, model, risk profile, record size and [`Header::check`].
     pub fn decode(file: &[u8]) -> Result<Self, FileError> {
         let found: [u8; 8] = bytes(file, 0);
         let Some(b) = file.get(..HEADER_LEN) else {
@@ -265,21 +472,79 @@ impl RawHeader {
         if stored != computed {
             return Err(FileError::HeaderChecksum { stored, computed });
         }
-        Ok(RawHeader {
-            kind: bytes::<1>(b, 10)[0],
-            profile: bytes::<1>(b, 11)[0],
-            model: bytes(b, 12),
+        let [kind, profile] = bytes::<2>(b, 10);
+        let kind = FileKind::from_byte(kind).ok_or(FileError::UnknownKind { found: kind })?;
+        let name: [u8; MODEL_NAME_LEN] = bytes(b, 12);
+        let model = name_of(&name)
+            .and_then(ModelKind::from_name)
+            .ok_or(FileError::UnknownModel { found: name })?;
+        let profile =
+            RiskProfile::from_code(profile).ok_or(FileError::UnknownProfile { found: profile })?;
+        let record_len = u16_at(b, 76);
+        if usize::from(record_len) != RECORD_LEN {
+            return Err(FileError::RecordSize { found: record_len });
+        }
+        let (n_u, n_r) = (u16_at(b, 40), u16_at(b, 42));
+        let grid = Grid::new(n_u, n_r).map_err(|_| FileError::BadGrid { n_u, n_r })?;
+        let range = |i: usize| Interval::new(f32_at(b, 44 + 8 * i), f32_at(b, 48 + 8 * i));
+        let header = Header {
+            kind,
+            model,
+            profile,
             dt: f32_at(b, 28),
             t_lim: f32_at(b, 32),
             r_coll: f32_at(b, 36),
-            grid_u: u16_at(b, 40),
-            grid_r: u16_at(b, 42),
-            ranges: core::array::from_fn(|i| f32_at(b, 44 + 4 * i)),
+            grid,
+            u0: range(0),
+            r0: range(1),
+            obstacle_speed: range(2),
             seed: u64_at(b, 68),
-            record_len: u16_at(b, 76),
             generator: u16_at(b, 78),
             count: u64_at(b, 80),
-        })
+        };
+        header.check()?;
+        Ok(header)
+    }
+
+    /// The first preset value CR depends on (Δt, t_lim, R_coll, the u₀, r₀ and obstacle-speed
+    /// ranges) in which the file differs from `preset`: a file made under other rules.
+    pub fn preset_difference(&self, preset: &Preset) -> Option<Difference> {
+        let want = Header::with_preset(
+            self.kind,
+            self.model,
+            &preset.with_profile(self.profile),
+            self.grid,
+            self.seed,
+            self.generator,
+            self.count,
+        );
+        self.first_difference(&want)
+    }
+
+    /// The first field in which `self` (a file's header) differs from `want`.
+    pub fn first_difference(&self, want: &Header) -> Option<Difference> {
+        let fields = |h: &Header| {
+            [
+                ("file kind", Value::Kind(h.kind)),
+                ("model", Value::Model(h.model)),
+                ("risk profile", Value::Profile(h.profile)),
+                ("dt", Value::Real(h.dt)),
+                ("t_lim", Value::Real(h.t_lim)),
+                ("r_coll", Value::Real(h.r_coll)),
+                ("grid", Value::Grid(h.grid)),
+                ("u0 range", Value::Range(h.u0)),
+                ("r0 range", Value::Range(h.r0)),
+                ("obstacle speed range", Value::Range(h.obstacle_speed)),
+                ("seed", Value::Int(h.seed)),
+                ("generator version", Value::Int(u64::from(h.generator))),
+                ("record count", Value::Int(h.count)),
+            ]
+        };
+        fields(self)
+            .into_iter()
+            .zip(fields(want))
+            .find(|((_, file), (_, want))| file != want)
+            .map(|((field, file), (_, want))| Difference { field, file, want })
     }
 }
 
@@ -404,28 +669,119 @@ impl Record {
 mod tests {
     use super::*;
 
+    fn header() -> Header {
+        let p = ModelKind::PointMass.preset();
+        Header::with_preset(
+            FileKind::Validation,
+            ModelKind::PointMass,
+            &p,
+            Grid::default(),
+            7,
+            1,
+            1,
+        )
+    }
+
+    /// The header with bytes `at..` replaced by `patch` and the CRC recomputed.
+    fn patched(h: &Header, at: usize, patch: &[u8]) -> [u8; HEADER_LEN] {
+        let mut b = h.to_bytes();
+        b[at..at + patch.len()].copy_from_slice(patch);
+        let crc = crc32fast::hash(&b[..92]);
+        b[92..].copy_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn decode_bounds_every_field() {
+        let h = header();
+        let d = |b: &[u8]| Header::decode(b);
+        assert_eq!(
+            d(&patched(&h, 10, &[3])),
+            Err(FileError::UnknownKind { found: 3 })
+        );
+        assert!(matches!(
+            d(&patched(&h, 12, b"tanker\0")),
+            Err(FileError::UnknownModel { .. })
+        ));
+        assert_eq!(
+            d(&patched(&h, 11, &[9])),
+            Err(FileError::UnknownProfile { found: 9 })
+        );
+        assert_eq!(
+            d(&patched(&h, 76, &[61, 0])),
+            Err(FileError::RecordSize { found: 61 })
+        );
+        // The crafted header of issue 13: a 65535 x 65535 grid with a valid checksum.
+        let big = patched(&h, 40, &[0xff, 0xff, 0xff, 0xff]);
+        assert_eq!(
+            d(&big),
+            Err(FileError::BadGrid {
+                n_u: 65535,
+                n_r: 65535
+            })
+        );
+        assert_eq!(
+            d(&patched(&h, 40, &[0, 0])),
+            Err(FileError::BadGrid { n_u: 0, n_r: 11 })
+        );
+        // 65535 x 1 is the largest grid a u16 hit count covers.
+        let wide = patched(&h, 40, &[0xff, 0xff, 1, 0]);
+        assert_eq!(d(&wide).map(|h| h.cells()), Ok(MAX_GRID_CELLS));
+        for (at, field) in [(28, "dt"), (32, "t_lim"), (36, "r_coll")] {
+            for bad in [0.0f32, -1.0, f32::NAN, f32::INFINITY] {
+                assert!(matches!(
+                    d(&patched(&h, at, &bad.to_le_bytes())),
+                    Err(FileError::BadValue { field: f, .. }) if f == field
+                ));
+            }
+        }
+        for (at, field) in [
+            (44, "u0 range"),
+            (52, "r0 range"),
+            (64, "obstacle speed range"),
+        ] {
+            assert!(matches!(
+                d(&patched(&h, at, &f32::NAN.to_le_bytes())),
+                Err(FileError::BadRange { field: f, .. }) if f == field
+            ));
+        }
+        // lo > hi.
+        assert!(matches!(
+            d(&patched(&h, 44, &100.0f32.to_le_bytes())),
+            Err(FileError::BadRange {
+                field: "u0 range",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn differences_name_the_first_field() {
+        let h = header();
+        let p = h.preset();
+        assert_eq!(h.preset_difference(&p), None);
+        let mut q = p;
+        q.r_coll *= 2.0;
+        q.obstacle_speed.hi = 9.0;
+        let diff = h.preset_difference(&q).unwrap();
+        assert_eq!(diff.field, "r_coll");
+        assert_eq!(
+            (diff.file, diff.want),
+            (Value::Real(p.r_coll), Value::Real(q.r_coll))
+        );
+        let mut other = h;
+        other.seed = 8;
+        assert_eq!(h.first_difference(&other).map(|d| d.field), Some("seed"));
+        assert_eq!(h.preset_difference(&other.preset()), None);
+    }
+
     #[test]
     fn header_and_record_round_trip() {
-        let h = RawHeader {
-            kind: 2,
-            profile: RiskProfile::Authors.code(),
-            model: RawHeader::model_field("point-mass"),
-            dt: 0.1,
-            t_lim: 10.0,
-            r_coll: 1.0,
-            grid_u: 11,
-            grid_r: 11,
-            ranges: [1.0, 2.0, -0.1, 0.1, 0.0, 1.5],
-            seed: 7,
-            record_len: RECORD_LEN as u16,
-            generator: 1,
-            count: 1,
-        };
+        let h = header();
         let hb = h.to_bytes();
-        assert_eq!(RawHeader::decode(&hb), Ok(h));
-        assert_eq!(h.model_name(), "point-mass");
+        assert_eq!(Header::decode(&hb), Ok(h));
         assert!(matches!(
-            RawHeader::decode(&hb[..40]),
+            Header::decode(&hb[..40]),
             Err(FileError::TruncatedHeader { len: 40 })
         ));
         let o = Obstacle::new(1.0, -2.0, 3.0, 0.5).unwrap();

@@ -24,8 +24,9 @@ use core::fmt;
 use veer_core::controller::Controller;
 use veer_core::dynamics::{Dynamics, PointMass};
 use veer_core::episode::Outcome;
+use veer_core::model::ModelKind;
 use veer_core::preset::Preset;
-use veer_core::scenario_file::{self, FileError, RawHeader, Record, RECORD_LEN};
+use veer_core::scenario_file::{self, Difference, FileError, Header, Record};
 
 /// Scenarios the firmware runs (the first records of the file).
 pub const SCENARIOS: usize = 60;
@@ -39,11 +40,10 @@ pub enum LinesError {
     Actor(veer_core::Error),
     /// The scenario file's header or a record does not decode.
     File(FileError),
-    /// The scenario file is not a point-mass file with 60-byte records, or the actor is not a
-    /// point-mass actor.
+    /// The scenario file is not a point-mass file, or the actor is not a point-mass actor.
     NotPointMass,
-    /// The scenario file's header names no known risk profile.
-    UnknownProfile(u8),
+    /// The scenario file was made under other preset values than the point mass's (stale CR).
+    StalePreset(Difference),
     /// The file holds fewer records than asked for.
     TooFewRecords {
         /// Records asked for.
@@ -81,7 +81,11 @@ impl fmt::Display for LinesError {
                 f,
                 "the cross-check needs a point-mass scenario file and actor"
             ),
-            LinesError::UnknownProfile(b) => write!(f, "unknown risk profile byte {b} in header"),
+            LinesError::StalePreset(d) => write!(
+                f,
+                "scenario file: {} is {} in the file but {} in the point-mass preset",
+                d.field, d.file, d.want
+            ),
             LinesError::TooFewRecords { wanted } => {
                 write!(f, "the scenario file holds fewer than {wanted} records")
             }
@@ -139,36 +143,37 @@ pub fn write_line(
 }
 
 /// Record `index` of the scenario file `file` (header already checked by [`point_mass_file`]).
-pub fn record(file: &[u8], header: &RawHeader, index: usize) -> Result<Record, LinesError> {
+pub fn record(file: &[u8], header: &Header, index: usize) -> Result<Record, LinesError> {
     let b = scenario_file::record_bytes(file, index).ok_or(LinesError::TooFewRecords {
         wanted: index.saturating_add(1),
     })?;
     Record::from_bytes(b, index as u64, header.cells()).map_err(LinesError::File)
 }
 
-/// The header of `file`, checked to be a point-mass file with [`RECORD_LEN`]-byte records.
-pub fn point_mass_file(file: &[u8]) -> Result<RawHeader, LinesError> {
-    let h = RawHeader::decode(file).map_err(LinesError::File)?;
-    if h.model_name() != "point-mass" || usize::from(h.record_len) != RECORD_LEN {
+/// The header of `file`, checked to be a point-mass file made under the point mass's preset.
+pub fn point_mass_file(file: &[u8]) -> Result<Header, LinesError> {
+    let h = Header::decode(file).map_err(LinesError::File)?;
+    if h.model != ModelKind::PointMass {
         return Err(LinesError::NotPointMass);
     }
-    Ok(h)
+    match h.preset_difference(&PointMass::default().preset) {
+        Some(d) => Err(LinesError::StalePreset(d)),
+        None => Ok(h),
+    }
 }
 
 /// The point-mass controller for the actor file `actor`, its plant under the risk profile of the
 /// scenario file `header` (the episodes' collision distance).
 pub fn controller<'a>(
     actor: &'a [u8],
-    header: &RawHeader,
+    header: &Header,
 ) -> Result<Controller<AnyActor<'a>, PointMass>, LinesError> {
     let policy = AnyActor::from_bytes(actor).map_err(LinesError::Actor)?;
     if policy.model() != "point-mass" {
         return Err(LinesError::NotPointMass);
     }
     let mut model = PointMass::default();
-    model.preset.profile = header
-        .risk_profile()
-        .ok_or(LinesError::UnknownProfile(header.profile))?;
+    model.preset.profile = header.profile;
     Controller::new(policy, model).map_err(LinesError::Actor)
 }
 

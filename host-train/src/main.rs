@@ -10,7 +10,7 @@ use veer_core::controller::Controller;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_host::model::{parse_profile, ModelKind};
-use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules};
+use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules, Value};
 use veer_host::scenario::jsonl;
 use veer_host::scenario::pool::{
     build_pool, write_atomically, write_scenario_file, BuildOptions, ScenarioFile,
@@ -500,7 +500,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
                 rules(a.profile, a.file_preset),
             )
             .with_context(|| format!("reading pool {}", path.display()))?;
-            let grid = pool.header().grid();
+            let grid = pool.header().grid;
             (validation::from_pool(&pool, a.size, a.seed)?, grid)
         }
         None => {
@@ -587,10 +587,8 @@ fn import(a: Import) -> Result<()> {
         KindArg::Pool => (FileKind::Pool, 0),
     };
     // generator 0: not generated, so `pool build` never resumes onto an imported file.
-    let header = Header {
-        generator: 0,
-        ..Header::new(kind, imp.model, a.profile.profile, a.grid, 0, count)
-    };
+    let preset = imp.model.preset().with_profile(a.profile.profile);
+    let header = Header::with_preset(kind, imp.model, &preset, a.grid, 0, 0, count);
     write_scenario_file(&a.out, &header, &imp.records)?;
     eprintln!(
         "{}: {} scenarios of {} ({} CR disagreements)",
@@ -721,15 +719,14 @@ fn pool_stats(a: PoolStats) -> Result<()> {
     let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let h = f.header();
     println!(
-        "{}: {} of model {}, profile {}, {} records, seed {}, grid {}x{}",
+        "{}: {} of model {}, profile {}, {} records, seed {}, grid {}",
         a.file.display(),
         h.kind,
         h.model,
         h.profile.name(),
         f.len(),
         h.seed,
-        h.grid_u,
-        h.grid_r
+        Value::Grid(h.grid)
     );
     let hist = CrHistogram::of(&f)?;
     print!("{}", hist.table());

@@ -55,12 +55,12 @@ fn interrupted_and_resumed_build_is_byte_identical() {
     assert_eq!(build_pool(&b, &opts).unwrap().written, 0);
     let e = build_pool(&b, &BuildOptions::new(ModelKind::PointMass, 5000, 78)).unwrap_err();
     assert!(
-        matches!(e, FormatError::HeaderMismatch { field: "seed", .. }),
+        matches!(e, FormatError::HeaderMismatch { diff, .. } if diff.field == "seed"),
         "{e}"
     );
     let e = build_pool(&b, &BuildOptions::new(ModelKind::Robot, 5000, 77)).unwrap_err();
     assert!(
-        matches!(e, FormatError::HeaderMismatch { field: "model", .. }),
+        matches!(e, FormatError::HeaderMismatch { diff, .. } if diff.field == "model"),
         "{e}"
     );
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());

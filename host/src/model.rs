@@ -1,77 +1,12 @@
-//! The three dynamics models by name, and dispatch from a runtime [`ModelKind`] to generic code.
+//! The three dynamics models by name (veer-core's [`ModelKind`], with its `serde` and `clap`
+//! features), and dispatch from a runtime [`ModelKind`] to generic code.
 //!
 //! Every model's constants come from its veer-core `Default` (SPEC §2); nothing physical is
 //! re-implemented here.
 
-use veer_core::dynamics::{Bicycle, Kvlcc2, PointMass};
-use veer_core::preset::{Preset, RiskProfile};
+use veer_core::preset::RiskProfile;
 
-/// A dynamics model, as the CLI spells it: `point-mass`, `robot`, `kvlcc2`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum ModelKind {
-    /// The paper's point mass (`veer_core::dynamics::PointMass`; inputs surge force, yaw torque).
-    PointMass,
-    /// The kinematic bicycle mobile robot (`veer_core::dynamics::Bicycle`; force, steering).
-    Robot,
-    /// The KVLCC2 tanker, MMG model (`veer_core::dynamics::Kvlcc2`; propeller rps, rudder).
-    Kvlcc2,
-}
-
-impl ModelKind {
-    /// All models.
-    pub const ALL: [ModelKind; 3] = [ModelKind::PointMass, ModelKind::Robot, ModelKind::Kvlcc2];
-
-    /// The name the CLI and the file headers use (equal to the preset's `name`).
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::PointMass => "point-mass",
-            ModelKind::Robot => "robot",
-            ModelKind::Kvlcc2 => "kvlcc2",
-        }
-    }
-
-    /// The model of a name, if any.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// The model's SPEC §2 preset (under the default risk profile, `authors`).
-    pub fn preset(self) -> Preset {
-        match self {
-            ModelKind::PointMass => PointMass::default().preset,
-            ModelKind::Robot => Bicycle::default().preset,
-            ModelKind::Kvlcc2 => Kvlcc2::default().preset,
-        }
-    }
-}
-
-impl std::fmt::Display for ModelKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for ModelKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::from_name(s).ok_or_else(|| {
-            format!("unknown model `{s}` (expected one of: point-mass, robot, kvlcc2)")
-        })
-    }
-}
+pub use veer_core::model::ModelKind;
 
 /// Parses a risk profile name for clap (`--profile authors|paper-text`).
 pub fn parse_profile(s: &str) -> Result<RiskProfile, String> {
@@ -146,20 +81,24 @@ mod tests {
     use veer_core::dynamics::Dynamics;
 
     #[test]
-    fn names_round_trip_and_match_presets() {
+    fn dispatch_and_clap_use_the_model_names() {
         for k in ModelKind::ALL {
-            assert_eq!(ModelKind::from_name(k.name()), Some(k));
-            assert_eq!(k.preset().name, k.name());
             let name = with_model!(k, |m| m.preset().name);
             assert_eq!(name, k.name());
-            let parsed: ModelKind = k.name().parse().unwrap();
-            assert_eq!(parsed, k);
             use clap::ValueEnum;
             assert_eq!(
                 k.to_possible_value().map(|v| v.get_name().to_string()),
                 Some(k.name().to_string())
             );
         }
-        assert!("tanker".parse::<ModelKind>().is_err());
+    }
+
+    #[test]
+    fn serde_uses_the_cli_names() {
+        for k in ModelKind::ALL {
+            let json = serde_json::to_string(&k).unwrap();
+            assert_eq!(json, format!("\"{}\"", k.name()));
+            assert_eq!(serde_json::from_str::<ModelKind>(&json).unwrap(), k);
+        }
     }
 }

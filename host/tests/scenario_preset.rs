@@ -5,7 +5,7 @@ use std::path::Path;
 use veer_core::preset::{Preset, RiskProfile};
 use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
-use veer_host::scenario::format::{FileKind, FormatError, Header, ReadRules};
+use veer_host::scenario::format::{header_with_preset, FileKind, FormatError, ReadRules};
 use veer_host::scenario::generator::Generator;
 use veer_host::scenario::pool::{write_scenario_file, ScenarioFile};
 use veer_host::scenario::validation::ValidationSet;
@@ -24,7 +24,7 @@ fn file(path: &Path, edit: impl Fn(&mut Preset)) {
         3,
     );
     let records: Vec<_> = (0..20).map(|i| g.record(i)).collect();
-    let h = Header::with_preset(FileKind::Validation, model, &preset, Grid::default(), 3, 20);
+    let h = header_with_preset(FileKind::Validation, model, &preset, Grid::default(), 3, 20);
     write_scenario_file(path, &h, &records).unwrap();
 }
 
@@ -52,7 +52,7 @@ fn a_header_that_differs_from_the_preset_is_refused_by_name() {
         file(&path, edit);
         let e = ScenarioFile::open_expecting(&path, None, None, authors).unwrap_err();
         assert!(
-            matches!(e, FormatError::PresetMismatch { field: f, .. } if f == field),
+            matches!(e, FormatError::PresetMismatch { diff, .. } if diff.field == field),
             "{name}: {e}"
         );
         let msg = e.to_string();

@@ -8,7 +8,7 @@ use veer_core::dynamics::PointMass;
 use veer_core::preset::Preset;
 use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
-use veer_host::scenario::format::{FileKind, Header};
+use veer_host::scenario::format::{header_with_preset, FileKind};
 use veer_host::scenario::generator::Generator;
 use veer_host::scenario::pool::write_scenario_file;
 
@@ -19,7 +19,7 @@ pub fn stale_validation_set(path: &Path, edit: impl Fn(&mut Preset)) {
     edit(&mut preset);
     let g = Generator::new(PointMass::default(), Grid::default(), 5);
     let records: Vec<_> = (0..10).map(|i| g.record(i)).collect();
-    let h = Header::with_preset(
+    let h = header_with_preset(
         FileKind::Validation,
         ModelKind::PointMass,
         &preset,

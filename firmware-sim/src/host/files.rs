@@ -85,7 +85,7 @@ pub struct ScenarioSet {
 
 impl ScenarioSet {
     /// Reads a VEERSCEN file (pool or validation set) held to `rules` (its profile and preset,
-    /// [`Header::check_rules`](veer_host::scenario::format::Header::check_rules)), or a JSON
+    /// [`check_rules`](veer_host::scenario::format::check_rules)), or a JSON
     /// Lines file (CR recomputed under the rules' profile), told apart by the first bytes.
     pub fn read(path: &Path, rules: ReadRules) -> Result<Self, SimError> {
         let profile = rules.profile;
@@ -124,7 +124,7 @@ impl ScenarioSet {
             error,
         };
         let (header, records) = pool::read_bytes(bytes).map_err(bad)?;
-        header.check_rules(rules).map_err(bad)?;
+        veer_host::scenario::format::check_rules(&header, rules).map_err(bad)?;
         Self::from_records(
             source,
             header.model,

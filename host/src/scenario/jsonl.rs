@@ -12,7 +12,7 @@
 //! veer-core on the grid, warning where the line's `cr_hits`, `cr` or `cr_cells` disagree. The
 //! recomputed CR is what is stored. Every error names its line (1-based).
 
-use super::format::{FormatError, Record};
+use super::format::{FileError, FormatError, Record, MAX_GRID_CELLS};
 use super::pool::{write_atomically, ScenarioFile};
 use crate::model::ModelKind;
 use crate::with_model;
@@ -269,8 +269,9 @@ pub fn import(
     }
     let model = kind.ok_or_else(|| JsonlError::Empty(path.to_path_buf()))?;
     let cells = grid.cells();
-    if cells > u32::from(u16::MAX) {
-        return Err(FormatError::GridTooLarge(cells).into());
+    if cells > MAX_GRID_CELLS {
+        let (n_u, n_r) = (grid.n_u(), grid.n_r());
+        return Err(FormatError::File(FileError::BadGrid { n_u, n_r }).into());
     }
     let mut warnings = Vec::new();
     let records = with_model!(model, profile, |m| {

@@ -9,7 +9,10 @@
 //! written in index order in batches of whole chunks; the file is flushed and fsynced after each
 //! batch, so a crash loses at most the batch in flight.
 
-use super::format::{FileKind, FormatError, Header, ReadRules, Record, HEADER_LEN, RECORD_LEN};
+use super::format::{
+    check_rules, new_header, FileKind, FormatError, Header, ReadRules, Record, HEADER_LEN,
+    RECORD_LEN,
+};
 use super::generator::Generator;
 use crate::model::ModelKind;
 use crate::with_model;
@@ -75,7 +78,7 @@ impl BuildOptions {
 
     /// The header this build writes.
     pub fn header(&self) -> Header {
-        Header::new(
+        new_header(
             FileKind::Pool,
             self.model,
             self.profile,
@@ -129,9 +132,12 @@ fn open_for_append(path: &Path, want: &Header) -> Result<(File, u64, u64), Forma
         file.read_to_end(&mut head).map_err(io(path))?;
         if head[..] != expected[..head.len()] {
             // Not a torn header of this very build: a foreign or damaged file.
-            return Err(Header::from_bytes(&head).err().unwrap_or(FormatError::File(
-                FileError::TruncatedHeader { len: len as usize },
-            )));
+            return Err(Header::decode(&head)
+                .err()
+                .map(FormatError::from)
+                .unwrap_or(FormatError::File(FileError::TruncatedHeader {
+                    len: len as usize,
+                })));
         }
         file.set_len(0).map_err(io(path))?;
         file.seek(SeekFrom::Start(0)).map_err(io(path))?;
@@ -141,13 +147,11 @@ fn open_for_append(path: &Path, want: &Header) -> Result<(File, u64, u64), Forma
     }
     let mut head = [0u8; HEADER_LEN];
     file.read_exact(&mut head).map_err(io(path))?;
-    let found = Header::from_bytes(&head)?;
-    if let Some((field, in_file, requested)) = found.first_difference(want) {
+    let found = Header::decode(&head)?;
+    if let Some(diff) = found.first_difference(want) {
         return Err(FormatError::HeaderMismatch {
             path: path.to_path_buf(),
-            field,
-            file: in_file,
-            expected: requested,
+            diff,
         });
     }
     let body = len - HEADER_LEN as u64;
@@ -172,10 +176,8 @@ fn build_with<D: Dynamics + Sync>(
     path: &Path,
     opts: &BuildOptions,
 ) -> Result<BuildReport, FormatError> {
-    if opts.grid.cells() > u32::from(u16::MAX) {
-        return Err(FormatError::GridTooLarge(opts.grid.cells()));
-    }
     let want = opts.header();
+    want.check()?;
     let (mut file, have, torn) = open_for_append(path, &want)?;
     let generator = Generator::new(model, opts.grid, opts.seed);
     let target = match opts.stop_after {
@@ -284,7 +286,7 @@ impl ScenarioFile {
     }
 
     /// Opens a file and checks its kind, model, risk profile and preset values
-    /// ([`Header::check_rules`]; a `RiskProfile` is the strict rules).
+    /// ([`check_rules`]; a `RiskProfile` is the strict rules).
     pub fn open_expecting(
         path: &Path,
         kind: Option<FileKind>,
@@ -308,7 +310,7 @@ impl ScenarioFile {
                 });
             }
         }
-        f.header.check_rules(rules.into())?;
+        check_rules(&f.header, rules.into())?;
         Ok(f)
     }
 
@@ -364,7 +366,7 @@ impl ScenarioFile {
 /// Checks a whole scenario file's bytes (header, whole records, declared count) and returns the
 /// header and the record count: the checks of [`ScenarioFile::open`].
 fn check_layout(bytes: &[u8]) -> Result<(Header, u64), FormatError> {
-    let header = Header::from_bytes(bytes)?;
+    let header = Header::decode(bytes)?;
     let body = bytes.len() as u64 - HEADER_LEN as u64;
     let count = body / RECORD_LEN as u64;
     let extra = body % RECORD_LEN as u64;
@@ -404,6 +406,7 @@ pub fn write_scenario_file(
     header: &Header,
     records: &[Record],
 ) -> Result<(), FormatError> {
+    header.check()?;
     write_atomically(path, |w| {
         w.write_all(&header.to_bytes())?;
         for r in records {

@@ -20,7 +20,7 @@
 //! 0 < CR < 1), useful for tests and for the KVLCC2, whose pools are expensive. The selection stream is ChaCha8 stream 2⁶⁴ − 1 of the seed, which
 //! no candidate record uses.
 
-use super::format::{FileKind, FormatError, Header, Record};
+use super::format::{new_header, FileKind, FormatError, Header, Record};
 use super::generator::Generator;
 use super::pool::{write_scenario_file, ScenarioFile};
 use super::rng::{below, stream};
@@ -213,7 +213,7 @@ pub fn header(
     seed: u64,
     count: usize,
 ) -> Header {
-    Header::new(
+    new_header(
         FileKind::Validation,
         model,
         profile,
