@@ -784,6 +784,7 @@ mod tests {
             Header::decode(&hb[..40]),
             Err(FileError::TruncatedHeader { len: 40 })
         ));
+        // N_obst = 2: slot 2 is written as zeros and read back as the default obstacle.
         let o = Obstacle::new(1.0, -2.0, 3.0, 0.5).unwrap();
         let r = Record {
             u0: 1.5,
@@ -795,10 +796,29 @@ mod tests {
         let mut file = [0u8; HEADER_LEN + RECORD_LEN];
         file[..HEADER_LEN].copy_from_slice(&hb);
         file[HEADER_LEN..].copy_from_slice(&r.to_bytes());
+        assert!(file[HEADER_LEN + 44..].iter().all(|&x| x == 0));
         let back = Record::from_bytes(record_bytes(&file, 0).unwrap(), 0, h.cells()).unwrap();
+        assert_eq!((back.u0, back.r0, back.hits), (1.5, -0.05, 17));
         assert_eq!(back.used_obstacles(), &[o, o]);
         assert_eq!(back.obstacles[2], Obstacle::default());
         assert_eq!(record_bytes(&file, 1), None);
+        let mut bad = r.to_bytes();
+        bad[8] = 4;
+        assert_eq!(
+            Record::from_bytes(&bad, 3, 121),
+            Err(FileError::ObstacleCount {
+                index: 3,
+                n_obst: 4
+            })
+        );
+        assert_eq!(
+            Record::from_bytes(&r.to_bytes(), 5, 10),
+            Err(FileError::Hits {
+                index: 5,
+                hits: 17,
+                cells: 10
+            })
+        );
         assert_eq!(
             Record::from_bytes(&file[HEADER_LEN..HEADER_LEN + 59], 4, 121),
             Err(FileError::ShortRecord { index: 4, len: 59 })

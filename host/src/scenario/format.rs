@@ -221,7 +221,6 @@ pub fn check_rules(h: &Header, rules: ReadRules) -> Result<(), FormatError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use veer_core::obstacle::Obstacle;
 
     fn header() -> Header {
         new_header(
@@ -295,27 +294,5 @@ mod tests {
             accept_file_preset: true,
         };
         assert!(check_rules(&h, accept).is_ok());
-    }
-
-    #[test]
-    fn record_round_trips_and_zeroes_unused_slots() {
-        let o = Obstacle::new(1.0, -2.0, 3.0, 0.5).unwrap();
-        let r = Record {
-            u0: 1.5,
-            r0: -0.05,
-            n_obst: 1,
-            hits: 17,
-            obstacles: [o, o, o],
-        };
-        let b = r.to_bytes();
-        assert!(b[28..].iter().all(|&x| x == 0));
-        let back = Record::from_bytes(&b, 0, 121).unwrap();
-        assert_eq!(back.used_obstacles(), &[o]);
-        assert_eq!(back.obstacles[1], Obstacle::default());
-        assert_eq!((back.u0, back.r0, back.hits), (1.5, -0.05, 17));
-        let mut bad = b;
-        bad[8] = 4;
-        assert!(Record::from_bytes(&bad, 3, 121).is_err());
-        assert!(Record::from_bytes(&b, 0, 10).is_err());
     }
 }
