@@ -163,7 +163,7 @@ fn shapes(c: &mut Criterion) {
 
 fn full_loop(_c: &mut Criterion) {
     let hp = Hyperparameters::default();
-    match bench_steps_per_second(3000, hp, 1) {
+    match bench_steps_per_second(3000, hp, 1, 1) {
         Ok(r) => println!(
             "td3/loop: {:.0} env steps/s (update {:.1} µs, act+env+store {:.1} µs, {} steps, {} episodes)",
             r.steps_per_second(),

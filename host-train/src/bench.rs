@@ -79,11 +79,13 @@ pub fn scenarios() -> Result<Vec<Scenario>, Td3Error> {
 }
 
 /// Runs the training loop for `hp.warmup_steps` untimed warm-up steps, then `steps` timed
-/// steps with `hp.updates_per_step` updates each, and reports the throughput.
+/// steps with `hp.updates_per_step` updates each, the update on `threads` threads
+/// ([`Td3::set_threads`]), and reports the throughput.
 pub fn bench_steps_per_second(
     steps: u64,
     hp: Hyperparameters,
     seed: u64,
+    threads: usize,
 ) -> Result<LoopReport, Td3Error> {
     let pool = scenarios()?;
     let model = PointMass::default();
@@ -91,6 +93,7 @@ pub fn bench_steps_per_second(
     let mut episode = Episode::new(model, &pool[0]);
     let mut obs = episode.observation().map_err(Td3Error::Core)?;
     let mut agent = Td3::new(obs.as_slice().len(), hp, seed)?;
+    agent.set_threads(threads)?;
     let mut report = LoopReport {
         steps: 0,
         updates: 0,
@@ -142,4 +145,124 @@ pub fn bench_steps_per_second(
     report.steps = steps;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// The bench's environment over a byte pipe, so that other learners (Stable-Baselines3, a plain
+/// PyTorch loop: `bench/peers/`) step the very same point-mass [`Episode`]s as
+/// [`bench_steps_per_second`], cycling through [`scenarios`] in the same way.
+///
+/// Protocol, little-endian, one request then one reply at a time:
+/// - request `r` (1 byte): start the next scenario; reply: the observation.
+/// - request `s` + a_u, a_r (2 × f32): one control step; reply: the observation, the reward
+///   (f32), `done` (u8: the episode ended) and `terminal` (u8: collision or passed, not the time
+///   cap).
+///
+/// The observation is [`Observation::as_slice`](veer_core::observation::Observation::as_slice)
+/// as f32s (20 for the point mass); after `done` the next request must be `r`. A diverged plant
+/// ends the episode as a collision, as in the bench. End of input ends the server.
+pub fn serve_env(
+    mut input: impl std::io::Read,
+    mut output: impl std::io::Write,
+) -> Result<(), Td3Error> {
+    let pool = scenarios()?;
+    let model = PointMass::default();
+    let mut which = pool.len() - 1;
+    let mut episode = Episode::new(model, &pool[which]);
+    let mut obs = episode.observation().map_err(Td3Error::Core)?;
+    let mut reply = Vec::new();
+    let mut op = [0u8; 1];
+    loop {
+        match input.read_exact(&mut op) {
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(()),
+            r => r?,
+        }
+        reply.clear();
+        match op[0] {
+            b'r' => {
+                which = (which + 1) % pool.len();
+                episode = Episode::new(model, &pool[which]);
+                obs = episode.observation().map_err(Td3Error::Core)?;
+                reply.extend(obs.as_slice().iter().flat_map(|x| x.to_le_bytes()));
+            }
+            b's' => {
+                let mut a = [0u8; 8];
+                input.read_exact(&mut a)?;
+                let f = |i: usize| f32::from_le_bytes([a[i], a[i + 1], a[i + 2], a[i + 3]]);
+                let action = Action::new(f(0), f(4)).map_err(Td3Error::Core)?;
+                let (next, reward, done, terminal) = match episode.step(action) {
+                    Ok(tr) => (
+                        tr.observation,
+                        tr.reward,
+                        tr.outcome.is_some(),
+                        tr.outcome.is_some_and(|o| o.is_terminal()),
+                    ),
+                    Err(_) => (obs, -1.0, true, true),
+                };
+                obs = next;
+                reply.extend(obs.as_slice().iter().flat_map(|x| x.to_le_bytes()));
+                reply.extend(reward.to_le_bytes());
+                reply.extend([u8::from(done), u8::from(terminal)]);
+            }
+            other => {
+                return Err(Td3Error::Io(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("env server: unknown request byte {other:#04x} (expected `r` or `s`)"),
+                )))
+            }
+        }
+        output.write_all(&reply)?;
+        output.flush()?;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn env_server_steps_the_bench_episodes() {
+        // Two resets, a few steps of the first scenario, then an unknown byte.
+        let actions = [[0.5f32, -0.25], [1.0, 1.0], [-1.0, 0.0]];
+        let mut req = vec![b'r'];
+        for a in actions {
+            req.push(b's');
+            req.extend(a.iter().flat_map(|x| x.to_le_bytes()));
+        }
+        req.push(b'r');
+        let mut out = Vec::new();
+        serve_env(&req[..], &mut out).unwrap();
+
+        // The same by hand: scenario 0, then scenario 1 after the second reset.
+        let pool = scenarios().unwrap();
+        let mut expect = Vec::new();
+        let mut e = Episode::new(PointMass::default(), &pool[0]);
+        let o = e.observation().unwrap();
+        expect.extend(o.as_slice().iter().flat_map(|x| x.to_le_bytes()));
+        for a in actions {
+            let tr = e.step(Action::new(a[0], a[1]).unwrap()).unwrap();
+            expect.extend(
+                tr.observation
+                    .as_slice()
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes()),
+            );
+            expect.extend(tr.reward.to_le_bytes());
+            let done = tr.outcome.is_some();
+            expect.extend([
+                u8::from(done),
+                u8::from(tr.outcome.is_some_and(|o| o.is_terminal())),
+            ]);
+        }
+        let o = Episode::new(PointMass::default(), &pool[1])
+            .observation()
+            .unwrap();
+        expect.extend(o.as_slice().iter().flat_map(|x| x.to_le_bytes()));
+        assert_eq!(out, expect);
+        assert_eq!(out.len(), 4 * (20 + 20) + 3 * (4 * 20 + 6));
+
+        let e = serve_env(&b"x"[..], Vec::new()).unwrap_err();
+        assert!(e.to_string().contains("unknown request byte 0x78"), "{e}");
+        // A truncated step request is an error, not a silent end.
+        assert!(serve_env(&b"rs\x00\x00"[..], Vec::new()).is_err());
+    }
 }

@@ -14,8 +14,8 @@
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 
-// `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection); one SAFETY
-// comment per block.
+// `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection, and MXCSR for
+// flushing subnormals); one SAFETY comment per block.
 #![deny(unsafe_code)]
 
 pub mod baseline;

@@ -65,6 +65,10 @@ enum Command {
     Bench(BenchArgs),
     /// Draw the learning curves of several run directories into one PNG.
     Curves(CurvesArgs),
+    /// Serve the bench's point-mass environment on stdin/stdout (binary protocol in
+    /// `veer_train::bench::serve_env`), for the side-by-side benchmark with Python learners
+    /// (bench/peers/run).
+    EnvServer,
 }
 
 /// `--profile`, flattened into every command that builds or reads scenarios.
@@ -220,6 +224,9 @@ struct BenchArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Threads of the update: 1, or 2 (the twin critics in parallel; bit-identical).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
 }
 
 #[derive(Subcommand, Debug)]
@@ -471,6 +478,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Convert(a) => convert_cmd(a),
         Command::Quantize(a) => quantize_cmd(a),
         Command::Bench(a) => bench_cmd(a),
+        Command::EnvServer => Ok(veer_train::bench::serve_env(
+            std::io::stdin().lock(),
+            std::io::BufWriter::new(std::io::stdout().lock()),
+        )?),
         Command::Curves(a) => curves_cmd(a),
     }
 }
@@ -987,12 +998,14 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
-    let r = veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed)?;
+    let r =
+        veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed, a.threads)?;
     println!(
-        "{} env steps ({} updates, {} episodes) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
+        "{} env steps ({} updates, {} episodes) on {} thread(s) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
         r.steps,
         r.updates,
         r.episodes,
+        a.threads,
         r.seconds,
         r.steps_per_second(),
         r.update_micros()

@@ -62,6 +62,35 @@ fn same_seed_same_bits_other_seed_other_bits() {
 }
 
 #[test]
+fn two_threads_give_the_bits_of_one() {
+    // The paper's widths (the AVX2 tiles and their ragged edges as in training), both parities
+    // of the policy delay, the replay buffer wrapped.
+    let hp = Hyperparameters {
+        warmup_steps: 50,
+        replay_size: 300,
+        ..Hyperparameters::default()
+    };
+    let mut one = Td3::new(20, hp.clone(), 9).unwrap();
+    let mut two = Td3::new(20, hp, 9).unwrap();
+    two.set_threads(2).unwrap();
+    assert_eq!((one.threads(), two.threads()), (1, 2));
+    let (mut s1, mut s2) = (vec![0.1; 20], vec![0.1; 20]);
+    run(&mut one, 401, &mut s1, 0);
+    run(&mut two, 401, &mut s2, 0);
+    assert!(one.updates() > 300);
+    assert_eq!(checkpoint(&one), checkpoint(&two));
+    // Back to one thread mid-run: still the same bits.
+    two.set_threads(1).unwrap();
+    run(&mut one, 10, &mut s1, 401);
+    run(&mut two, 10, &mut s2, 401);
+    assert_eq!(checkpoint(&one), checkpoint(&two));
+    assert!(matches!(
+        two.set_threads(3),
+        Err(Td3Error::InvalidHyperparameter(_))
+    ));
+}
+
+#[test]
 fn train_save_load_train_is_bit_identical_to_training_straight() {
     // 400 + 300 steps: past the warm-up, past the replay capacity (300: the ring wraps), odd
     // and even update counts around the save.

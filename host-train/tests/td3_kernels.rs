@@ -387,3 +387,26 @@ fn fused_adam_over_whole_tiles_matches_portable_bit_for_bit() {
         );
     }
 }
+
+#[test]
+fn flush_subnormals_is_scoped_to_its_guard() {
+    use std::hint::black_box;
+    use veer_train::td3::kernels::FlushSubnormals;
+    // 1e-38 · 0.01 = 1e-40 is subnormal (f32's smallest normal is 1.18e-38).
+    let product = || black_box(1e-38f32) * black_box(0.01f32);
+    let subnormal = f32::from_bits(black_box(1));
+    assert!(!FlushSubnormals::active());
+    assert!(product() > 0.0 && product() < f32::MIN_POSITIVE);
+    {
+        let _guard = FlushSubnormals::new();
+        if cfg!(target_arch = "x86_64") {
+            assert!(FlushSubnormals::active());
+            // FTZ: a subnormal result becomes 0; DAZ: a subnormal operand reads as 0.
+            assert_eq!(product(), 0.0);
+            assert_eq!(black_box(subnormal) * black_box(2.0f32), 0.0);
+        }
+    }
+    assert!(!FlushSubnormals::active());
+    assert!(product() > 0.0);
+    assert_eq!(black_box(subnormal) * black_box(2.0f32), f32::from_bits(2));
+}

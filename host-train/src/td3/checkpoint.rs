@@ -335,6 +335,7 @@ impl Td3 {
             updates,
             hp,
             qat: None,
+            pool: None,
         })
     }
 }

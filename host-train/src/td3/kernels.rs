@@ -55,6 +55,86 @@ impl Isa {
     }
 }
 
+/// Flush-to-zero and denormals-are-zero on the current thread while alive: on x86-64 the MXCSR
+/// bits FTZ (15) and DAZ (6) are set, and the previous MXCSR comes back on drop; elsewhere
+/// nothing changes.
+///
+/// Why: the update's moments and gradients drift into the subnormal range, and Intel cores take a
+/// microcode assist for each subnormal operand or result (docs/td3.md: 927 → 1,296 env steps/s on
+/// a Xeon). Deterministic: a subnormal always becomes the same zero, so a build gives the same bits
+/// on every run, with one thread or two ([`super::Td3::update`] sets it around every update, its
+/// worker threads for their lifetime); the bits differ from an IEEE-subnormal run only where a
+/// subnormal occurred.
+#[derive(Debug)]
+pub struct FlushSubnormals {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+impl FlushSubnormals {
+    /// The MXCSR bits FTZ | DAZ.
+    #[cfg(target_arch = "x86_64")]
+    const BITS: u32 = (1 << 15) | (1 << 6);
+
+    /// Sets FTZ and DAZ until the guard drops.
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let saved = mxcsr::get();
+            mxcsr::set(saved | Self::BITS);
+            FlushSubnormals { saved }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        FlushSubnormals {}
+    }
+
+    /// Sets FTZ and DAZ on this thread for good (the trainer's worker threads).
+    pub fn forever() {
+        #[cfg(target_arch = "x86_64")]
+        mxcsr::set(mxcsr::get() | Self::BITS);
+    }
+
+    /// Whether FTZ and DAZ are both set on this thread.
+    pub fn active() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return mxcsr::get() & Self::BITS == Self::BITS;
+        #[cfg(not(target_arch = "x86_64"))]
+        false
+    }
+}
+
+impl Drop for FlushSubnormals {
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        mxcsr::set(self.saved);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod mxcsr {
+    /// The MXCSR register.
+    pub(super) fn get() -> u32 {
+        let mut x = 0u32;
+        // SAFETY: stmxcsr stores the 4-byte register into `x`, a valid, aligned local; SSE is
+        // part of the x86-64 baseline.
+        unsafe {
+            core::arch::asm!("stmxcsr [{}]", in(reg) &mut x, options(nostack, preserves_flags));
+        }
+        x
+    }
+
+    /// Sets MXCSR (callers only ever change FTZ and DAZ, which no Rust code relies on).
+    pub(super) fn set(x: u32) {
+        // SAFETY: ldmxcsr loads 4 bytes from `x`, a valid, aligned local; the value is the
+        // current register with FTZ/DAZ changed, so no reserved bit is set (which would fault).
+        unsafe {
+            core::arch::asm!("ldmxcsr [{}]", in(reg) &x, options(nostack, preserves_flags, readonly));
+        }
+    }
+}
+
 /// How the accumulators start.
 #[derive(Debug, Clone, Copy)]
 pub enum Init<'a> {

@@ -26,13 +26,14 @@ pub mod mlp;
 pub mod replay;
 
 use adam::{Adam, AdamConfig, Soft};
-use kernels::Isa;
+use kernels::{FlushSubnormals, Isa};
 use mlp::{Acts, BackWs, InputGrad, Learn, Mlp, Mode};
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use replay::{Batch, Replay};
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use std::sync::Arc;
 
 /// Action dimensions: (a_u, a_r).
 pub const ACTION_DIM: usize = 2;
@@ -196,6 +197,8 @@ pub enum Td3Error {
     Corrupt(&'static str),
     /// veer-core rejected a value (the exported weights, an environment step).
     Core(veer_core::Error),
+    /// The update's worker threads could not be started.
+    Threads(rayon::ThreadPoolBuildError),
 }
 
 impl fmt::Display for Td3Error {
@@ -209,6 +212,7 @@ impl fmt::Display for Td3Error {
             Td3Error::Checksum => write!(f, "checkpoint checksum mismatch (corrupt)"),
             Td3Error::Corrupt(w) => write!(f, "corrupt checkpoint: {w}"),
             Td3Error::Core(e) => write!(f, "veer-core: {e}"),
+            Td3Error::Threads(e) => write!(f, "starting the update's threads: {e}"),
         }
     }
 }
@@ -218,6 +222,7 @@ impl std::error::Error for Td3Error {
         match self {
             Td3Error::Io(e) => Some(e),
             Td3Error::Core(e) => Some(e),
+            Td3Error::Threads(e) => Some(e),
             _ => None,
         }
     }
@@ -254,13 +259,15 @@ struct Work {
     r: Vec<f32>,
     terminal: Vec<f32>,
     y: Vec<f32>,
-    dq: Vec<f32>,
+    /// ∂loss/∂Q per critic (the actor step uses the first).
+    dq: [Vec<f32>; 2],
     da: Vec<f32>,
     actor: Acts,
     actor_back: BackWs,
     c1: Acts,
     c2: Acts,
-    critic_back: BackWs,
+    /// Backward scratch per critic, so the two can run on two threads.
+    critic_back: [BackWs; 2],
 }
 
 impl Work {
@@ -272,13 +279,13 @@ impl Work {
             r: vec![0.0; n],
             terminal: vec![0.0; n],
             y: vec![0.0; n],
-            dq: vec![0.0; n],
+            dq: [vec![0.0; n], vec![0.0; n]],
             da: vec![0.0; ACTION_DIM * n],
             actor: actor.acts(n),
             actor_back: actor.back_ws(n),
             c1: critic.acts(n),
             c2: critic.acts(n),
-            critic_back: critic.back_ws(n),
+            critic_back: [critic.back_ws(n), critic.back_ws(n)],
         }
     }
 }
@@ -311,6 +318,23 @@ pub struct Td3 {
     work: Work,
     /// Quantization-aware training, when on (see [`Td3::set_quantization_aware`]).
     qat: Option<Qat>,
+    /// Two worker threads for the twin critics (see [`Td3::set_threads`]); none: one thread.
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+/// Runs `a` and `b`: on two threads when `par` (the caller runs inside the agent's pool), else
+/// one after the other. Each touches only its own critic's buffers, and the arithmetic of each
+/// does not depend on the thread, so the bits are the same either way.
+fn both<RA: Send, RB: Send>(
+    par: bool,
+    a: impl FnOnce() -> RA + Send,
+    b: impl FnOnce() -> RB + Send,
+) -> (RA, RB) {
+    if par {
+        rayon::join(a, b)
+    } else {
+        (a(), b())
+    }
 }
 
 /// The parameters of the actor that acts: θ, or P = grid(θ) under quantization-aware training.
@@ -382,6 +406,7 @@ impl Td3 {
             critic,
             hp,
             qat: None,
+            pool: None,
         })
     }
 
@@ -393,6 +418,36 @@ impl Td3 {
             Mlp::new(&widths(obs_dim, ACTION_DIM), true),
             Mlp::new(&widths(obs_dim + ACTION_DIM, 1), false),
         )
+    }
+
+    /// Runs the update on `threads` threads: 1 (this one) or 2 (the twin critics' target
+    /// forwards and their forward, backward and Adam halves in parallel, on a private pool whose
+    /// threads flush subnormals). Bit-identical results for either; not stored in checkpoints.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), Td3Error> {
+        self.pool = match threads {
+            1 => None,
+            2 => Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(2)
+                    .thread_name(|i| format!("td3-critic-{i}"))
+                    .start_handler(|_| FlushSubnormals::forever())
+                    .build()
+                    .map_err(Td3Error::Threads)?,
+            )),
+            _ => return Err(Td3Error::InvalidHyperparameter(
+                "threads must be 1 or 2 (the update has two independent halves, the twin critics)",
+            )),
+        };
+        Ok(())
+    }
+
+    /// Threads the update runs on (1 or 2).
+    pub fn threads(&self) -> usize {
+        if self.pool.is_some() {
+            2
+        } else {
+            1
+        }
     }
 
     /// The hyperparameters.
@@ -513,6 +568,16 @@ impl Td3 {
     /// the actor step and the soft target updates. `None` (nothing done) until the buffer holds
     /// one batch.
     pub fn update(&mut self) -> Option<Losses> {
+        // The pool's threads flush subnormals for good; this thread for the update.
+        let _flush = FlushSubnormals::new();
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| self.update_on(true)),
+            None => self.update_on(false),
+        }
+    }
+
+    /// [`Td3::update`], the twin critics' halves on two threads when `par`.
+    fn update_on(&mut self, par: bool) -> Option<Losses> {
         let n = self.hp.batch_size;
         if self.replay.len() < n {
             return None;
@@ -551,17 +616,24 @@ impl Td3 {
             }
         }
         let (t1, t2) = self.critic_t.split_at(cl);
-        critic.forward(isa, t1, &w.x2, &mut w.c1);
-        critic.forward(isa, t2, &w.x2, &mut w.c2);
+        let x2 = &w.x2;
+        let (c1, c2) = (&mut w.c1, &mut w.c2);
+        both(
+            par,
+            || critic.forward(isa, t1, x2, c1),
+            || critic.forward(isa, t2, x2, c2),
+        );
         let gamma = self.hp.gamma as f32;
         for i in 0..n {
             let q_next = w.c1.out[i].min(w.c2.out[i]);
             w.y[i] = w.r[i] + gamma * (1.0 - w.terminal[i]) * q_next;
         }
 
-        // Critic step: minimise Σⱼ N⁻¹ Σᵢ (yᵢ − Q_ωⱼ(sᵢ, aᵢ))² (one Adam over ω₁, ω₂).
+        // Critic step: minimise Σⱼ N⁻¹ Σᵢ (yᵢ − Q_ωⱼ(sᵢ, aᵢ))² (one Adam over ω₁, ω₂: it is
+        // elementwise, so each critic's half steps on its own).
         // On policy-delay steps the critic targets follow in the same pass (ω′ ← τω + (1−τ)ω′,
-        // with the just-updated ω), fused into the optimizer's epilogue.
+        // with the just-updated ω), fused into the optimizer's epilogue. Each critic's forward
+        // runs right before its backward, so its weights are still in L2 when Adam reads them.
         let delay = (self.updates + 1) % self.hp.policy_delay == 0;
         let soft = Soft::new(self.hp.tau);
         let step = self.critic_opt.begin_step();
@@ -569,37 +641,39 @@ impl Td3 {
         let (m1, m2) = self.critic_opt.m.split_at_mut(cl);
         let (v1, v2) = self.critic_opt.v.split_at_mut(cl);
         let (tg1, tg2) = self.critic_t.split_at_mut(cl);
-        // Each critic's forward runs right before its backward (the two are independent), so
-        // its weights are still in L2 when Adam reads them; critic 2 goes first so that critic
-        // 1, which the actor step reads next, is the hotter one. Same operations, same bits
-        // (the two-term loss sum is commutative).
-        let mut critic_loss = 0.0;
-        for (q, p, m, v, tg) in [(&mut w.c1, p1, m1, v1, tg1), (&mut w.c2, p2, m2, v2, tg2)] {
-            critic.forward(isa, p, &w.x, q);
-            let q = &*q;
+        let (x, y) = (&w.x, &w.y);
+        let [dq1, dq2] = &mut w.dq;
+        let [ws1, ws2] = &mut w.critic_back;
+        let train = |q: &mut Acts,
+                     p: &mut [f32],
+                     m: &mut [f32],
+                     v: &mut [f32],
+                     tg: &mut [f32],
+                     dq: &mut [f32],
+                     ws: &mut BackWs| {
+            critic.forward(isa, p, x, q);
             let mut sq = 0.0;
-            for ((d, &q), &y) in w.dq.iter_mut().zip(&q.out).zip(&w.y) {
+            for ((d, &q), &y) in dq.iter_mut().zip(&q.out).zip(y) {
                 sq += (q - y) * (q - y);
                 *d = 2.0 * (q - y) / n as f32;
             }
-            critic_loss += sq / n as f32;
             let learn = Learn {
                 m,
                 v,
                 step,
                 target: delay.then_some((tg, soft)),
             };
-            critic.backward(
-                isa,
-                p,
-                &w.x,
-                q,
-                &w.dq,
-                &mut w.critic_back,
-                Mode::Adam(learn),
-                None,
-            );
-        }
+            critic.backward(isa, p, x, q, dq, ws, Mode::Adam(learn), None);
+            sq / n as f32
+        };
+        let (c1, c2) = (&mut w.c1, &mut w.c2);
+        let (l1, l2) = both(
+            par,
+            || train(c1, p1, m1, v1, tg1, dq1, ws1),
+            || train(c2, p2, m2, v2, tg2, dq2, ws2),
+        );
+        // The two-term sum in the order of one thread's loop.
+        let critic_loss = 0.0 + l1 + l2;
         self.updates += 1;
         if !delay {
             return Some(Losses {
@@ -617,14 +691,14 @@ impl Td3 {
         let p1 = &mut self.critic_p[..cl];
         critic.forward(isa, p1, &w.x, &mut w.c1);
         let actor_loss = -w.c1.out.iter().sum::<f32>() / n as f32;
-        w.dq.fill(-1.0 / n as f32);
+        w.dq[0].fill(-1.0 / n as f32);
         critic.backward(
             isa,
             p1,
             &w.x,
             &w.c1,
-            &w.dq,
-            &mut w.critic_back,
+            &w.dq[0],
+            &mut w.critic_back[0],
             Mode::InputOnly,
             Some(InputGrad {
                 rows: obs..obs + ACTION_DIM,
