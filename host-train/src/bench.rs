@@ -5,7 +5,9 @@
 //! (random actions, no updates, not timed) every environment step is followed by
 //! `updates_per_step` TD3 updates, as in training.
 
+use crate::td3::kernels::{self, Gemm, Init, Isa, Out, Post, FMA_BURST_MACS};
 use crate::td3::{Hyperparameters, Td3, Td3Error};
+use std::hint::black_box;
 use std::time::Instant;
 use veer_core::dynamics::PointMass;
 use veer_core::episode::Episode;
@@ -43,6 +45,121 @@ impl LoopReport {
     pub fn rest_micros(&self) -> f64 {
         1e6 * (self.seconds - self.update_seconds) / self.steps.max(1) as f64
     }
+}
+
+/// Multiply-adds of one [`Td3::update`] at observation width `obs` (the GEMMs only; Adam, the
+/// epilogues and the transposes are extra work on top): per sample, the target actor's forward
+/// A, the two target critics' and the two critics' forwards 4C, the critics' weight gradients 2C
+/// and input gradients below their first layer, and on every `policy_delay`-th update the
+/// actor's forward, critic 1's forward and input gradient (its first layer for the 2 action rows
+/// only) and the actor's backward.
+pub fn update_macs(obs: usize, hp: &Hyperparameters) -> f64 {
+    let h = hp.hidden_neurons;
+    let hidden = h * h * (hp.hidden_layers - 1);
+    let (a_first, a_last) = (obs * h, h * 2);
+    let (c_first, c_last) = ((obs + 2) * h, h);
+    let (a, c) = (a_first + hidden + a_last, c_first + hidden + c_last);
+    let (a_in, c_in) = (hidden + a_last, hidden + c_last);
+    let every = a + 4 * c + 2 * c + 2 * c_in;
+    let delayed = a + c + (c_in + 2 * h) + (a + a_in);
+    (hp.batch_size * every) as f64 + (hp.batch_size * delayed) as f64 / hp.policy_delay as f64
+}
+
+/// Rates of this core's FMA units, GMAC/s (multiply-adds per ns): the peak of a register-only
+/// burst ([`kernels::fma_burst`]) and the GEMM kernel at the update's main shapes (128 × 128
+/// weights, batch 32) with hot caches. Best of several timed batches (a shared machine only ever
+/// slows a batch down).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KernelRates {
+    /// Register-only FMA burst.
+    pub peak: f64,
+    /// Forward H = relu(W X + b).
+    pub forward: f64,
+    /// Input gradient δ = (Wᵀ δ′) ⊙ [H > 0].
+    pub input_grad: f64,
+    /// Weight gradient X · δᵀ, stored.
+    pub weight_grad: f64,
+}
+
+/// The best rate of `macs`-multiply-add calls of `f` over 7 batches of ≈ 20 ms, GMAC/s.
+fn best_rate(macs: f64, mut f: impl FnMut()) -> f64 {
+    let t0 = Instant::now();
+    let mut calls = 0u64;
+    while t0.elapsed().as_secs_f64() < 0.02 {
+        f();
+        calls += 1;
+    }
+    (0..7)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..calls {
+                f();
+            }
+            macs * calls as f64 / t.elapsed().as_secs_f64() / 1e9
+        })
+        .fold(0.0, f64::max)
+}
+
+/// [`KernelRates`] on AVX2+FMA, or `None` on a CPU without it.
+pub fn kernel_rates() -> Option<KernelRates> {
+    let isa = Isa::Avx2Fma;
+    kernels::fma_burst(1)?;
+    let rounds = 100_000;
+    let peak = best_rate((rounds * FMA_BURST_MACS) as f64, || {
+        black_box(kernels::fma_burst(black_box(rounds)));
+    });
+    let (h, bsz) = (128, 32);
+    let w: Vec<f32> = (0..h * h)
+        .map(|i| ((i % 97) as f32 - 48.0) / 97.0)
+        .collect();
+    let x: Vec<f32> = (0..h * bsz)
+        .map(|i| ((i % 89) as f32 - 44.0) / 89.0)
+        .collect();
+    let bias = vec![0.01f32; h];
+    let mut out = vec![0.0f32; h * h];
+    let macs = (h * h * bsz) as f64;
+    let mut rate = |g: &Gemm<'_>, ldc: usize| {
+        best_rate(macs, || {
+            kernels::gemm(isa, black_box(g), Out::Store { c: &mut out, ldc })
+        })
+    };
+    let forward = Gemm {
+        m: h,
+        n: bsz,
+        k: h,
+        a: &w,
+        a_rs: 1,
+        a_cs: h,
+        b: &x,
+        ldb: bsz,
+        init: Init::RowBias(&bias),
+        post: Post::Relu,
+    };
+    let input_grad = Gemm {
+        a_rs: h,
+        a_cs: 1,
+        init: Init::Zero,
+        post: Post::ReluMask { mask: &x, ld: bsz },
+        ..forward
+    };
+    let weight_grad = Gemm {
+        m: h,
+        n: h,
+        k: bsz,
+        a: &x,
+        a_rs: bsz,
+        a_cs: 1,
+        b: &x,
+        ldb: h,
+        init: Init::Zero,
+        post: Post::None,
+    };
+    Some(KernelRates {
+        peak,
+        forward: rate(&forward, bsz),
+        input_grad: rate(&input_grad, bsz),
+        weight_grad: rate(&weight_grad, h),
+    })
 }
 
 fn obstacle(x: f32, y: f32, psi: f32, speed: f32) -> Result<Obstacle, Td3Error> {

@@ -26,7 +26,7 @@ use veer_train::export::onnx;
 use veer_train::export::NO_ONNX;
 use veer_train::export::{actor_bytes, any_actor, read_actor};
 use veer_train::gof::SamplerFit;
-use veer_train::train::{train, EnvKind, TrainConfig};
+use veer_train::train::{train_on, EnvKind, TrainConfig};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -157,6 +157,10 @@ struct TrainArgs {
     /// Continue the run in this directory from its checkpoint, bit-identically (--steps may grow).
     #[arg(long, conflicts_with = "out")]
     resume: Option<PathBuf>,
+    /// Threads of the TD3 update: 1, or 2 (the twin critics in parallel, ≈ 1.4× the steps/s on
+    /// two cores; the same bits, so a run may resume with either).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -838,7 +842,7 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         flag.store(true, std::sync::atomic::Ordering::SeqCst);
     })
     .context("installing the Ctrl-C handler")?;
-    let r = train(&cfg, &dir, resume, &stop, !a.quiet)?;
+    let r = train_on(&cfg, &dir, resume, &stop, !a.quiet, a.threads)?;
     match &r.last {
         Some(m) => println!(
             "{} steps, {} episodes, {:.0} steps/s; last validation success {:.4} (N=1 {:.3}, N=2 {:.3}, N=3 {:.3})",
@@ -998,8 +1002,25 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
-    let r =
-        veer_train::bench::bench_steps_per_second(a.steps, Default::default(), a.seed, a.threads)?;
+    // Figures carry across machines only as ratios: name the machine next to them.
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, m)| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let load = || {
+        std::fs::read_to_string("/proc/loadavg")
+            .ok()
+            .and_then(|l| l.split_whitespace().next().map(str::to_string))
+            .unwrap_or_else(|| "?".into())
+    };
+    println!("CPU: {cpu}; load average {} at start", load());
+    let hp = veer_train::td3::Hyperparameters::default();
+    let r = veer_train::bench::bench_steps_per_second(a.steps, hp.clone(), a.seed, a.threads)?;
     println!(
         "{} env steps ({} updates, {} episodes) on {} thread(s) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
         r.steps,
@@ -1010,6 +1031,32 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
         r.steps_per_second(),
         r.update_micros()
     );
+    let obs = veer_core::observation::Observation::len_for(
+        &veer_core::dynamics::PointMass::default().preset,
+    );
+    let update_rate = veer_train::bench::update_macs(obs, &hp) / r.update_micros() / 1e3;
+    match veer_train::bench::kernel_rates() {
+        Some(k) => {
+            let share = |x: f64| 100.0 * x / k.peak;
+            println!(
+                "FMA peak of this core {:.1} GMAC/s (register-only burst); GEMM 128x128x32, hot: forward {:.1} ({:.0} %), input gradient {:.1} ({:.0} %), weight gradient {:.1} ({:.0} %); the whole update {:.1} GMAC/s ({:.0} % of peak{})",
+                k.peak,
+                k.forward,
+                share(k.forward),
+                k.input_grad,
+                share(k.input_grad),
+                k.weight_grad,
+                share(k.weight_grad),
+                update_rate,
+                share(update_rate),
+                if a.threads > 1 { " of one core" } else { "" }
+            );
+        }
+        None => {
+            println!("the whole update {update_rate:.1} GMAC/s (no AVX2+FMA: no peak to compare)")
+        }
+    }
+    println!("load average {} at end", load());
     Ok(())
 }
 

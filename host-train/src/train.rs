@@ -294,7 +294,8 @@ pub struct TrainReport {
 }
 
 /// Trains per `cfg` in `dir`; with `resume`, continues from `dir/checkpoint.bin`. Stops at an
-/// episode boundary with a checkpoint when `stop` becomes true. `progress` shows a bar.
+/// episode boundary with a checkpoint when `stop` becomes true. `progress` shows a bar. The
+/// updates run on one thread; [`train_on`] chooses.
 pub fn train(
     cfg: &TrainConfig,
     dir: &Path,
@@ -302,13 +303,26 @@ pub fn train(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainReport> {
+    train_on(cfg, dir, resume, stop, progress, 1)
+}
+
+/// [`train`] with the updates on `threads` threads (1 or 2, [`Td3::set_threads`]): the same
+/// bits either way, so a run may be resumed with another count.
+pub fn train_on(
+    cfg: &TrainConfig,
+    dir: &Path,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: bool,
+    threads: usize,
+) -> Result<TrainReport> {
     ensure!(
         cfg.validate_every > 0 && cfg.checkpoint_every > 0,
         "validate_every and checkpoint_every must be positive"
     );
     cfg.td3.validate()?;
     veer_host::with_model!(cfg.model, cfg.profile, |m| run(
-        m, cfg, dir, resume, stop, progress
+        m, cfg, dir, resume, stop, progress, threads
     ))
 }
 
@@ -319,6 +333,7 @@ fn run<D: Dynamics + Clone + Sync>(
     resume: bool,
     stop: &AtomicBool,
     show: bool,
+    threads: usize,
 ) -> Result<TrainReport> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let config_path = dir.join("config.toml");
@@ -393,6 +408,7 @@ fn run<D: Dynamics + Clone + Sync>(
         "checkpoint has observation size {}, the model {obs_dim}",
         td3.obs_dim()
     );
+    td3.set_threads(threads)?;
     // Moving the start of quantization-aware training must not rewrite steps already trained.
     if let Some(old) = saved_qat_from.filter(|&old| old != cfg.qat_from) {
         let trained = |s: Option<u64>| s.is_some_and(|s| s < p.step);

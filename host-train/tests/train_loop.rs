@@ -10,7 +10,7 @@ use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
 use veer_train::export::ActorParams;
 use veer_train::td3::Hyperparameters;
-use veer_train::train::{train, EnvKind, TrainConfig};
+use veer_train::train::{train, train_on, EnvKind, TrainConfig};
 
 fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let pool = dir.join("pm.pool");
@@ -106,13 +106,13 @@ fn interrupted_runs_resume_bit_identically() {
     train(&cfg, &straight, false, &AtomicBool::new(false), false).unwrap();
 
     // Interrupted twice (a stop request ends each invocation at its first episode boundary),
-    // then resumed to the end.
+    // then resumed to the end, the last piece with the updates on two threads.
     let pieces = tmp.path().join("pieces");
     let r = train(&cfg, &pieces, false, &AtomicBool::new(true), false).unwrap();
     assert!(r.interrupted && r.steps < 2500);
     let r = train(&cfg, &pieces, true, &AtomicBool::new(true), false).unwrap();
     assert!(r.interrupted && r.steps < 2500);
-    let r = train(&cfg, &pieces, true, &AtomicBool::new(false), false).unwrap();
+    let r = train_on(&cfg, &pieces, true, &AtomicBool::new(false), false, 2).unwrap();
     assert_eq!(r.steps, 2500);
     for f in ["actor.veer", "metrics.csv", "checkpoint.bin"] {
         assert_eq!(

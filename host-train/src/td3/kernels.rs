@@ -380,6 +380,23 @@ pub fn axpy_rows(isa: Isa, x: &[f32], w: &[f32], y: &mut [f32]) {
     }
 }
 
+/// Multiply-adds of one round of [`fma_burst`]: 12 accumulators × 8 lanes.
+pub const FMA_BURST_MACS: u64 = 96;
+
+/// `rounds` rounds of 12 independent 8-lane fused multiply-adds, the register shape of the 6×16
+/// GEMM tile with no loads: enough independent chains to keep both FMA pipes busy through their
+/// latency, so timing it measures this core's FMA peak (the bench divides the GEMMs' rates by
+/// it). Returns a sum of the accumulators (so the work is not optimised away), or `None` without
+/// AVX2+FMA.
+pub fn fma_burst(rounds: u64) -> Option<f32> {
+    match Isa::Avx2Fma.supported() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 and FMA were detected at run time; the function touches no memory.
+        Isa::Avx2Fma => Some(unsafe { avx2::fma_burst(rounds) }),
+        _ => None,
+    }
+}
+
 #[inline(always)]
 fn axpy_rows_portable(x: &[f32], w: &[f32], y: &mut [f32]) {
     let n = y.len();
@@ -406,6 +423,26 @@ mod avx2 {
         super::axpy_rows_portable(x, w, y)
     }
     use std::arch::x86_64::*;
+
+    /// [`super::fma_burst`].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn fma_burst(rounds: u64) -> f32 {
+        let (a, b) = (_mm256_set1_ps(0.999_999), _mm256_set1_ps(1e-7));
+        let mut acc = [_mm256_set1_ps(1.0); 12];
+        for _ in 0..rounds {
+            for c in acc.iter_mut() {
+                *c = _mm256_fmadd_ps(*c, a, b);
+            }
+        }
+        let mut sum = _mm256_setzero_ps();
+        for c in acc {
+            sum = _mm256_add_ps(sum, c);
+        }
+        let mut out = [0.0f32; 8];
+        // SAFETY: `out` holds 8 f32s (storeu has no alignment requirement).
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), sum) };
+        out.iter().sum()
+    }
 
     /// Lane masks for a vector holding the first `w` (0..=8) of 8 columns.
     static MASKS: [[i32; 8]; 9] = {
