@@ -100,29 +100,71 @@ pub struct MetricsRow {
     /// Episodes finished so far.
     pub episodes: u64,
     /// Validation success ratio, all scenarios.
+    #[serde(with = "nan_as_null")]
     pub success: f64,
-    /// Per N_obst.
+    /// Per N_obst (NaN for an N the validation set leaves empty).
+    #[serde(with = "nan_as_null")]
     pub success_n: [f64; 3],
     /// Per CR bin (NaN for a bin the validation set leaves empty).
     #[serde(with = "nan_as_null")]
     pub success_cr: [f64; 5],
-    /// Mean critic loss since the last row.
+    /// Mean critic loss since the last row (NaN before the first update).
+    #[serde(with = "nan_as_null")]
     pub critic_loss: f64,
-    /// Mean actor loss since the last row.
+    /// Mean actor loss since the last row (NaN before the first actor update).
+    #[serde(with = "nan_as_null")]
     pub actor_loss: f64,
 }
 
-/// JSON has no NaN: serde_json writes it as `null`, which must read back as NaN, or a run whose
-/// validation set leaves a CR bin empty could not resume from its checkpoint.
+/// JSON has no NaN: serde_json writes it as `null`, which must read back as NaN, or a run
+/// validated before its first update (losses NaN), or whose validation set leaves a CR bin
+/// empty, could not resume from its checkpoint.
 mod nan_as_null {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-    pub fn serialize<S: Serializer>(v: &[f64; 5], s: S) -> Result<S::Ok, S::Error> {
-        v.map(|x| (!x.is_nan()).then_some(x)).serialize(s)
+    /// Floats and arrays of floats, each NaN as `null`.
+    pub trait Nullable: Sized {
+        /// The form on disk.
+        type Repr: Serialize + for<'de> Deserialize<'de>;
+        fn to_repr(&self) -> Self::Repr;
+        fn from_repr(r: Self::Repr) -> Self;
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 5], D::Error> {
-        Ok(<[Option<f64>; 5]>::deserialize(d)?.map(|x| x.unwrap_or(f64::NAN)))
+    fn opt(x: f64) -> Option<f64> {
+        (!x.is_nan()).then_some(x)
+    }
+
+    impl Nullable for f64 {
+        type Repr = Option<f64>;
+        fn to_repr(&self) -> Option<f64> {
+            opt(*self)
+        }
+        fn from_repr(r: Option<f64>) -> f64 {
+            r.unwrap_or(f64::NAN)
+        }
+    }
+
+    macro_rules! arrays {
+        ($($n:literal)*) => {$(
+            impl Nullable for [f64; $n] {
+                type Repr = [Option<f64>; $n];
+                fn to_repr(&self) -> Self::Repr {
+                    self.map(opt)
+                }
+                fn from_repr(r: Self::Repr) -> Self {
+                    r.map(|x| x.unwrap_or(f64::NAN))
+                }
+            }
+        )*};
+    }
+    arrays!(2 3 5);
+
+    pub fn serialize<T: Nullable, S: Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        v.to_repr().serialize(s)
+    }
+
+    pub fn deserialize<'de, T: Nullable, D: Deserializer<'de>>(d: D) -> Result<T, D::Error> {
+        Ok(T::from_repr(T::Repr::deserialize(d)?))
     }
 }
 
@@ -150,11 +192,25 @@ struct Progress {
     step: u64,
     episodes: u64,
     metrics: Vec<MetricsRow>,
-    loss_sum: (f64, f64),
+    /// Loss sums (critic, actor) since the last validation.
+    #[serde(with = "nan_as_null")]
+    loss_sum: [f64; 2],
     loss_count: (u64, u64),
 }
 
-const CHECKPOINT_MAGIC: &[u8; 8] = b"VEERRUN1";
+/// What a checkpoint holds besides TD3's state: the configuration it was trained under, so that
+/// a resume is held to it whatever `config.toml` now says, and the loop state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RunState {
+    config: TrainConfig,
+    progress: Progress,
+}
+
+/// Version 2: magic, the length of the JSON [`RunState`], the JSON, TD3's checkpoint, and a
+/// CRC-32 of everything before it (so an edited step count or seed is caught, not trusted).
+const CHECKPOINT_MAGIC: &[u8; 8] = b"VEERRUN2";
+/// Version 1 (no config, no CRC over the loop state): still resumed, with the checks it allows.
+const CHECKPOINT_MAGIC_V1: &[u8; 8] = b"VEERRUN1";
 
 /// Writes `bytes` to `path` atomically (temp file + rename).
 fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -162,33 +218,104 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-fn save_checkpoint(dir: &Path, td3: &Td3, progress: &Progress) -> Result<()> {
+fn save_checkpoint(dir: &Path, cfg: &TrainConfig, td3: &Td3, progress: &Progress) -> Result<()> {
     let mut bytes = CHECKPOINT_MAGIC.to_vec();
-    let p = serde_json::to_vec(progress)?;
+    let state = RunState {
+        config: cfg.clone(),
+        progress: progress.clone(),
+    };
+    let p = serde_json::to_vec(&state)?;
     bytes.extend_from_slice(&(p.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&p);
     td3.save(&mut bytes)?;
+    let crc = crc32fast::hash(&bytes);
+    bytes.extend_from_slice(&crc.to_le_bytes());
     write_file(&dir.join("checkpoint.bin"), &bytes)
 }
 
-fn load_checkpoint(dir: &Path) -> Result<(Td3, Progress)> {
+/// The checkpoint of `dir`: TD3, the loop state and (version 2) the configuration it was trained
+/// under.
+fn load_checkpoint(dir: &Path) -> Result<(Td3, Progress, Option<TrainConfig>)> {
     let path = dir.join("checkpoint.bin");
     let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    let name = path.display();
+    let v1 = bytes.get(..8) == Some(&CHECKPOINT_MAGIC_V1[..]);
     ensure!(
-        bytes.get(..8) == Some(&CHECKPOINT_MAGIC[..]),
-        "{} is not a veer run checkpoint",
-        path.display()
+        v1 || bytes.get(..8) == Some(&CHECKPOINT_MAGIC[..]),
+        "{name} is not a veer run checkpoint (magic {:?}, expected {:?})",
+        String::from_utf8_lossy(bytes.get(..8).unwrap_or(&bytes)),
+        String::from_utf8_lossy(CHECKPOINT_MAGIC)
     );
+    let body = if v1 {
+        &bytes[..]
+    } else {
+        ensure!(
+            bytes.len() >= 20,
+            "{name}: truncated ({} bytes)",
+            bytes.len()
+        );
+        let (body, crc) = bytes.split_at(bytes.len() - 4);
+        let stored = u32::from_le_bytes(crc.try_into()?);
+        ensure!(
+            stored == crc32fast::hash(body),
+            "{name}: checksum mismatch: the file is damaged or was edited (a checkpoint is only ever written whole by veer-train)"
+        );
+        body
+    };
     let len = u64::from_le_bytes(
-        bytes
-            .get(8..16)
-            .context("checkpoint truncated")?
+        body.get(8..16)
+            .with_context(|| format!("{name}: truncated"))?
             .try_into()?,
-    ) as usize;
-    let p = bytes.get(16..16 + len).context("checkpoint truncated")?;
-    let progress: Progress = serde_json::from_slice(p).context("checkpoint: bad loop state")?;
-    let td3 = Td3::from_checkpoint(&bytes[16 + len..]).context("checkpoint: bad TD3 state")?;
-    Ok((td3, progress))
+    );
+    let end = usize::try_from(len)
+        .ok()
+        .and_then(|l| l.checked_add(16))
+        .filter(|&e| e <= body.len())
+        .with_context(|| format!("{name}: truncated (loop state of {len} bytes)"))?;
+    let p = &body[16..end];
+    let (progress, config) = if v1 {
+        let progress: Progress =
+            serde_json::from_slice(p).with_context(|| format!("{name}: bad loop state"))?;
+        (progress, None)
+    } else {
+        let state: RunState =
+            serde_json::from_slice(p).with_context(|| format!("{name}: bad loop state"))?;
+        (state.progress, Some(state.config))
+    };
+    let td3 =
+        Td3::from_checkpoint(&body[end..]).with_context(|| format!("{name}: bad TD3 state"))?;
+    Ok((td3, progress, config))
+}
+
+/// The first key (dotted, e.g. `td3.hidden_neurons`) whose value differs between two configs, with
+/// both values, or `None` if they are equal.
+fn config_difference(a: &TrainConfig, b: &TrainConfig) -> Option<(String, String, String)> {
+    fn walk(prefix: &str, a: &toml::Table, b: &toml::Table) -> Option<(String, String, String)> {
+        let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+        for k in keys {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match (a.get(k), b.get(k)) {
+                (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                    if let Some(d) = walk(&key, x, y) {
+                        return Some(d);
+                    }
+                }
+                (x, y) if x != y => {
+                    let show =
+                        |v: Option<&toml::Value>| v.map_or("(absent)".into(), |v| v.to_string());
+                    return Some((key, show(x), show(y)));
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+    let table = |c: &TrainConfig| toml::Table::try_from(c).unwrap_or_default();
+    walk("", &table(a), &table(b))
 }
 
 /// What the environment returns per control step.
@@ -335,31 +462,60 @@ fn run<D: Dynamics + Clone + Sync>(
     show: bool,
     threads: usize,
 ) -> Result<TrainReport> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let config_path = dir.join("config.toml");
     let config_text = format!(
         "# veer-train {} — the exact configuration of this run\n{}",
         env!("CARGO_PKG_VERSION"),
         toml::to_string(cfg)?
     );
-    let mut saved_qat_from = None;
+    if let Some(q) = cfg.qat_from.filter(|&q| q >= cfg.steps) {
+        bail!(
+            "--qat-from {q} is not below --steps {}: quantization-aware training would never start",
+            cfg.steps
+        );
+    }
+    if cfg.env == EnvKind::Baseline {
+        if let Some(pool) = &cfg.pool {
+            bail!(
+                "--pool {} is for --env scenarios: the baseline environment draws its own scenarios in the box",
+                pool.display()
+            );
+        }
+    }
+    // Resuming: the checkpoint's own configuration (version 2) is the truth; the one in force
+    // (config.toml and the flags) must equal it but for the step budget and --qat-from.
+    let mut resumed = None;
     if resume {
-        let saved: TrainConfig = toml::from_str(
-            &std::fs::read_to_string(&config_path)
-                .with_context(|| format!("reading {}", config_path.display()))?,
-        )?;
-        let mut want = saved.clone();
+        let text = std::fs::read_to_string(&config_path)
+            .with_context(|| format!("reading {}", config_path.display()))?;
+        let saved: TrainConfig = toml::from_str(&text)
+            .with_context(|| format!("{}: not a valid run configuration", config_path.display()))?;
+        let (td3, progress, trained) = load_checkpoint(dir)?;
+        let trained = trained.unwrap_or(saved);
+        let mut want = trained.clone();
         want.steps = cfg.steps;
         want.qat_from = cfg.qat_from;
-        ensure!(want == *cfg, "the run in {} was made with another configuration; resume with the same one (only --steps may grow, --qat-from may change)", dir.display());
-        saved_qat_from = Some(saved.qat_from);
+        if let Some((key, here, there)) = config_difference(cfg, &want) {
+            bail!(
+                "the run in {} was trained with {key} = {there}, but {here} is in force ({} or the flags): resume with the configuration it was trained under (only --steps may grow, --qat-from may move)",
+                dir.display(),
+                config_path.display()
+            );
+        }
+        ensure!(
+            *td3.hyperparameters() == cfg.td3,
+            "{}: the TD3 state was trained with other hyperparameters than [td3] of {}",
+            dir.join("checkpoint.bin").display(),
+            config_path.display()
+        );
+        resumed = Some((td3, progress, trained.qat_from));
     } else if dir.join("checkpoint.bin").exists() {
         bail!(
             "{} already holds a run; use --resume to continue it or choose another --out",
             dir.display()
         );
     }
-    write_file(&config_path, config_text.as_bytes())?;
+    let saved_qat_from = resumed.as_ref().map(|r| r.2);
 
     let validation = ValidationSet::load(&cfg.validation, cfg.model, cfg.profile)?;
     // The environment's streams come from a seed of their own, so that they never coincide with
@@ -395,13 +551,12 @@ fn run<D: Dynamics + Clone + Sync>(
         },
     };
     let obs_dim = veer_core::observation::Observation::len_for(model.preset());
-    let (mut td3, mut p) = if resume {
-        load_checkpoint(dir)?
-    } else {
-        (
+    let (mut td3, mut p) = match resumed {
+        Some((td3, p, _)) => (td3, p),
+        None => (
             Td3::new(obs_dim, cfg.td3.clone(), cfg.seed)?,
             Progress::default(),
-        )
+        ),
     };
     ensure!(
         td3.obs_dim() == obs_dim,
@@ -418,6 +573,11 @@ fn run<D: Dynamics + Clone + Sync>(
             p.step
         );
     }
+
+    // Only now, with every input checked, does the run directory get its files: a run that
+    // fails to start leaves nothing behind.
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_file(&config_path, config_text.as_bytes())?;
 
     let bar = if show {
         let b = indicatif::ProgressBar::new(cfg.steps);
@@ -447,10 +607,10 @@ fn run<D: Dynamics + Clone + Sync>(
             if td3.warmed_up() {
                 for _ in 0..cfg.td3.updates_per_step {
                     if let Some(l) = td3.update() {
-                        p.loss_sum.0 += f64::from(l.critic);
+                        p.loss_sum[0] += f64::from(l.critic);
                         p.loss_count.0 += 1;
                         if let Some(actor) = l.actor {
-                            p.loss_sum.1 += f64::from(actor);
+                            p.loss_sum[1] += f64::from(actor);
                             p.loss_count.1 += 1;
                         }
                     }
@@ -467,7 +627,7 @@ fn run<D: Dynamics + Clone + Sync>(
                     p.episodes, row.success
                 ));
                 p.metrics.push(row);
-                p.loss_sum = (0.0, 0.0);
+                p.loss_sum = [0.0; 2];
                 p.loss_count = (0, 0);
                 write_outputs(dir, cfg, &td3, &p)?;
             }
@@ -482,16 +642,16 @@ fn run<D: Dynamics + Clone + Sync>(
         }
         if stop.load(Ordering::SeqCst) {
             interrupted = true;
-            save_checkpoint(dir, &td3, &p)?;
+            save_checkpoint(dir, cfg, &td3, &p)?;
             break;
         }
         if p.step >= next_checkpoint {
-            save_checkpoint(dir, &td3, &p)?;
+            save_checkpoint(dir, cfg, &td3, &p)?;
             next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
         }
     }
     if !interrupted {
-        save_checkpoint(dir, &td3, &p)?;
+        save_checkpoint(dir, cfg, &td3, &p)?;
         write_outputs(dir, cfg, &td3, &p)?;
         // Built without ONNX (`--no-default-features`): the weights file alone.
         #[cfg(feature = "onnx")]
@@ -540,8 +700,8 @@ fn validate<D: Dynamics + Clone + Sync>(
         success: s.overall.ratio(),
         success_n: [s.per_n[0].ratio(), s.per_n[1].ratio(), s.per_n[2].ratio()],
         success_cr: std::array::from_fn(|b| s.per_bin[b].ratio()),
-        critic_loss: mean(p.loss_sum.0, p.loss_count.0),
-        actor_loss: mean(p.loss_sum.1, p.loss_count.1),
+        critic_loss: mean(p.loss_sum[0], p.loss_count.0),
+        actor_loss: mean(p.loss_sum[1], p.loss_count.1),
     })
 }
 

@@ -40,7 +40,7 @@ fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
         env,
         cr_dist: "uniform".into(),
         obstacles: "1/1/1".into(),
-        pool: Some(pool.to_path_buf()),
+        pool: (env == EnvKind::Scenarios).then(|| pool.to_path_buf()),
         validation: val.to_path_buf(),
         steps,
         seed: 9,
@@ -173,4 +173,101 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     )
     .unwrap_err();
     assert!(err.to_string().contains("not yet trained"), "{err}");
+}
+
+/// Issue 13, defect 1: a run validated before its first update (NaN losses, `null` in JSON)
+/// resumes.
+#[test]
+fn a_run_validated_during_warm_up_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let cfg = TrainConfig {
+        validate_every: 200,
+        ..config(&pool, &val, EnvKind::Scenarios, 250)
+    };
+    let dir = tmp.path().join("warm");
+    train(&cfg, &dir, false, &AtomicBool::new(false), false).unwrap();
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().ends_with("NaN,NaN"), "{csv}");
+    let more = TrainConfig { steps: 600, ..cfg };
+    let r = train(&more, &dir, true, &AtomicBool::new(false), false).unwrap();
+    assert_eq!(r.steps, 600);
+}
+
+/// Issue 13, defects 6 and 10: resume is held to the checkpoint's own configuration and loop
+/// state; inconsistent flags are refused before anything is written.
+#[test]
+fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let cfg = config(&pool, &val, EnvKind::Baseline, 400);
+    let dir = tmp.path().join("run");
+    train(&cfg, &dir, false, &AtomicBool::new(false), false).unwrap();
+    let more = TrainConfig {
+        steps: 800,
+        ..cfg.clone()
+    };
+
+    // An edited seed or network width (in config.toml, hence in force) is named.
+    for (edited, key) in [
+        (
+            TrainConfig {
+                seed: 10,
+                ..more.clone()
+            },
+            "seed",
+        ),
+        (
+            TrainConfig {
+                td3: Hyperparameters {
+                    hidden_neurons: 64,
+                    ..more.td3.clone()
+                },
+                ..more.clone()
+            },
+            "td3.hidden_neurons",
+        ),
+    ] {
+        let err = train(&edited, &dir, true, &AtomicBool::new(false), false).unwrap_err();
+        assert!(
+            err.to_string().contains(&format!("trained with {key} =")),
+            "{err}"
+        );
+    }
+    // An edited byte of the loop state (its step count, say) fails the checksum.
+    let ck = dir.join("checkpoint.bin");
+    let good = std::fs::read(&ck).unwrap();
+    let text = String::from_utf8_lossy(&good).into_owned();
+    let at = text.find("\"step\":400").expect("the loop state's step") + 8;
+    let mut bad = good.clone();
+    bad[at] = b'9';
+    std::fs::write(&ck, &bad).unwrap();
+    let err = train(&more, &dir, true, &AtomicBool::new(false), false).unwrap_err();
+    assert!(format!("{err:#}").contains("checksum mismatch"), "{err:#}");
+    std::fs::write(&ck, &good).unwrap();
+    train(&more, &dir, true, &AtomicBool::new(false), false).unwrap();
+
+    // Bad flag combinations: refused, and the new run directory is not created.
+    let fresh = tmp.path().join("fresh");
+    let with_pool = TrainConfig {
+        pool: Some(pool.clone()),
+        ..cfg.clone()
+    };
+    let late_qat = TrainConfig {
+        qat_from: Some(400),
+        ..cfg.clone()
+    };
+    let no_val = TrainConfig {
+        validation: tmp.path().join("missing.val"),
+        ..cfg.clone()
+    };
+    for (bad, msg) in [
+        (with_pool, "is for --env scenarios"),
+        (late_qat, "would never start"),
+        (no_val, "missing.val"),
+    ] {
+        let err = train(&bad, &fresh, false, &AtomicBool::new(false), false).unwrap_err();
+        assert!(format!("{err:#}").contains(msg), "{err:#}");
+        assert!(!fresh.exists(), "{msg}: left {}", fresh.display());
+    }
 }
