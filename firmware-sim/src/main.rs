@@ -307,31 +307,11 @@ fn request(a: &ManeuverArgs) -> Result<Request, String> {
     })
 }
 
-/// Writes `samples` to `path` through a temporary file in the same directory, renamed at the end.
+/// Writes `samples` to `path` by veer-host's output rule (a regular file atomically; a device
+/// or a symlink's target in place).
 fn write_file(path: &Path, samples: &[test_bench::Sample]) -> io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "--out needs a file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let f = fs::File::create(&tmp)?;
-        let mut w = BufWriter::new(f);
-        test_bench::write_csv(&mut w, samples)?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    veer_host::output::write_atomically(path, |w| test_bench::write_csv(w, samples))
+        .map_err(|e| io::Error::new(e.error.kind(), e.to_string()))
 }
 
 fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), String> {
@@ -445,6 +425,17 @@ fn noise_of(a: &RunArgs, set: &ScenarioSet) -> Result<(SensorNoise, String), Sim
 }
 
 fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
+    if let Some(trace) = &a.trace {
+        let inputs = [&a.inputs.actor, &a.inputs.scenarios];
+        veer_host::output::refuse_same_file(
+            trace,
+            inputs.into_iter().flatten().map(|p| p.as_path()),
+        )
+        .map_err(|e| SimError::Io {
+            path: e.path,
+            error: e.error,
+        })?;
+    }
     let (actor, set) = load(&a.inputs)?;
     let (noise, label) = noise_of(a, &set)?;
     let trace = a.trace.as_deref().map(TraceFormat::of).transpose()?;

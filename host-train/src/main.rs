@@ -10,6 +10,7 @@ use veer_core::controller::Controller;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_host::model::{parse_profile, ModelKind};
+use veer_host::output::refuse_same_file;
 use veer_host::scenario::format::{self as scenario_format, FileKind, Header, ReadRules, Value};
 use veer_host::scenario::jsonl;
 use veer_host::scenario::pool::{
@@ -505,6 +506,7 @@ fn set_threads(threads: Option<usize>) -> Result<()> {
 }
 
 fn validation_build(a: ValidationBuild) -> Result<()> {
+    refuse_same_file(&a.out, a.pool.as_deref())?;
     set_threads(a.threads)?;
     let (records, grid) = match &a.pool {
         Some(path) => {
@@ -565,6 +567,7 @@ fn open_scenarios(path: &std::path::Path, rules: ReadRules) -> Result<ScenarioFi
 }
 
 fn export(a: Export) -> Result<()> {
+    refuse_same_file(&a.out, [a.file.as_path()])?;
     let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let n = jsonl::export(&f, &a.out)?;
     eprintln!("{}: {n} scenarios", a.out.display());
@@ -572,6 +575,7 @@ fn export(a: Export) -> Result<()> {
 }
 
 fn import(a: Import) -> Result<()> {
+    refuse_same_file(&a.out, [a.file.as_path()])?;
     let profile = a.profile.profile;
     let imp = if a.file.is_dir() {
         let model = a
@@ -616,6 +620,9 @@ fn import(a: Import) -> Result<()> {
 }
 
 fn sample(a: Sample) -> Result<()> {
+    if let Some(out) = &a.out {
+        refuse_same_file(out, [a.pool.as_path()])?;
+    }
     let pool = ScenarioFile::open_expecting(
         &a.pool,
         None,
@@ -731,6 +738,9 @@ fn pool_build(a: PoolBuild) -> Result<()> {
 }
 
 fn pool_stats(a: PoolStats) -> Result<()> {
+    if let Some(png) = &a.png {
+        refuse_same_file(png, [a.file.as_path()])?;
+    }
     let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let h = f.header();
     println!(
@@ -922,6 +932,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
 
 fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     use veer_train::quantize;
+    refuse_same_file(&a.out, [a.actor.as_path(), a.calibrate.as_path()])?;
     let file = open_scenarios(&a.calibrate, rules(a.profile, a.file_preset))?;
     let (model, profile) = (file.header().model, a.profile.profile);
     let mut actor = read_actor(&a.actor, Some(model))?;
@@ -976,6 +987,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
 }
 
 fn convert_cmd(a: ConvertArgs) -> Result<()> {
+    refuse_same_file(&a.out, [a.input.as_path()])?;
     let mut actor = read_actor(&a.input, a.model)?;
     if let Some(m) = a.model {
         actor.model = m.name().into();

@@ -244,3 +244,47 @@ fn a_file_made_under_other_preset_values_is_refused_unless_accepted() {
     fails(&["eval", actor, "--scenarios", s], "r_coll");
     ok(&["eval", actor, "--scenarios", s, "--accept-file-preset"]);
 }
+
+/// Issue 13, defect 2: outputs never replace a device or a symlink, nor an input.
+#[cfg(unix)]
+#[test]
+fn outputs_keep_devices_links_and_inputs() {
+    use std::os::unix::fs::FileTypeExt;
+    let val = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.val");
+    let actor = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.actor.veer");
+    ok(&["scenarios", "export", val, "--out", "/dev/null"]);
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+    if Path::new("/dev/full").exists() {
+        fails(
+            &["scenarios", "export", val, "--out", "/dev/full"],
+            "No space left",
+        );
+        fails(&["convert", actor, "--out", "/dev/full"], "No space left");
+        assert!(std::fs::metadata("/dev/full")
+            .unwrap()
+            .file_type()
+            .is_char_device());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("a.val");
+    std::fs::copy(val, &copy).unwrap();
+    let before = std::fs::read(&copy).unwrap();
+    let c = copy.to_str().unwrap();
+    fails(&["scenarios", "export", c, "--out", c], "is the input");
+    fails(&["pool", "stats", c, "--png", c], "is the input");
+    assert_eq!(std::fs::read(&copy).unwrap(), before);
+    // Through a symlink the target is written and the link kept.
+    let target = dir.path().join("t.jsonl");
+    std::fs::write(&target, b"old").unwrap();
+    let link = dir.path().join("l.jsonl");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    ok(&["scenarios", "export", val, "--out", link.to_str().unwrap()]);
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(std::fs::read_to_string(&target).unwrap().starts_with('{'));
+}

@@ -17,6 +17,7 @@
 
 pub mod eval;
 pub mod model;
+pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod scenario;

@@ -164,20 +164,22 @@ fn render_png(
         message: m,
     };
     // The bitmap encoder picks the format from the extension, so the temp name keeps `.png`.
-    let tmp = crate::scenario::pool::temp_beside(path, ".png");
-    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
+    // Rendered to a temporary file, then written by the output rule (crate::output), so a
+    // device or a symlink given as the PNG path is written, not replaced.
+    let tmp = crate::output::temp_beside(path, ".png");
+    let result = (|| -> Result<Vec<u8>, Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
         draw(&root)?;
         root.present()?;
-        Ok(())
+        drop(root);
+        Ok(std::fs::read(&tmp)?)
     })()
-    .map_err(|e| err(e.to_string()))
-    .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| err(e.to_string())));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    .map_err(|e| err(e.to_string()));
+    let _ = std::fs::remove_file(&tmp);
+    let png = result?;
+    crate::output::write_atomically(path, |w| std::io::Write::write_all(w, &png))
+        .map_err(|e| err(e.error.to_string()))
 }
 
 /// Learning curves: validation success ratio against environment steps, one line per run

@@ -416,42 +416,13 @@ pub fn write_scenario_file(
     })
 }
 
-/// A temporary name beside `path` (same directory, so a rename onto `path` is atomic), ending in
-/// `suffix`.
-pub fn temp_beside(path: &Path, suffix: &str) -> PathBuf {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    dir.join(format!(".{name}.tmp-{}{suffix}", std::process::id()))
-}
-
-/// Writes `path` through a temporary file in the same directory and a rename.
+/// [`crate::output::write_atomically`] with its error as a [`FormatError`].
 pub fn write_atomically(
     path: &Path,
     fill: impl FnOnce(&mut std::io::BufWriter<&File>) -> std::io::Result<()>,
 ) -> Result<(), FormatError> {
-    let tmp = temp_beside(path, "");
-    let result = (|| -> std::io::Result<()> {
-        let file = File::create(&tmp)?;
-        {
-            let mut w = std::io::BufWriter::new(&file);
-            fill(&mut w)?;
-            w.flush()?;
-        }
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(error) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(FormatError::Io {
-            path: path.to_path_buf(),
-            error,
-        });
-    }
-    Ok(())
+    crate::output::write_atomically(path, fill).map_err(|e| FormatError::Io {
+        path: e.path,
+        error: e.error,
+    })
 }

@@ -1,0 +1,244 @@
+//! Writing output files without losing anything: the one rule every command that writes a file
+//! follows (scenario files, JSON Lines, actors, checkpoints, plots, traces, CSV).
+//!
+//! - A new path, or an existing **regular file**, is replaced atomically: the bytes go to a
+//!   temporary file beside it, are fsynced, and the temporary file is renamed over the path, so
+//!   the path holds either the old file or the whole new one.
+//! - A **symlink** is followed: its target is written by the same rule, and the link stays.
+//! - Anything else that can be written (a character device such as `/dev/null` or `/dev/full`, a
+//!   FIFO) is written **in place**: never replaced by a regular file. A write error there (no
+//!   space on `/dev/full`) is an error naming the path.
+//! - A directory (or a dangling symlink) is refused with its name.
+//!
+//! [`refuse_same_file`] keeps a command from writing over one of its inputs.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// An output path that cannot be written, or a failed write.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {error}", path.display())]
+pub struct OutputError {
+    /// The output path.
+    pub path: PathBuf,
+    /// The cause.
+    pub error: std::io::Error,
+}
+
+fn fail(path: &Path, error: std::io::Error) -> OutputError {
+    OutputError {
+        path: path.to_path_buf(),
+        error,
+    }
+}
+
+fn other(path: &Path, message: String) -> OutputError {
+    fail(path, std::io::Error::other(message))
+}
+
+/// A temporary name beside `path` (same directory, so a rename onto `path` is atomic), ending in
+/// `suffix`.
+pub fn temp_beside(path: &Path, suffix: &str) -> PathBuf {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    dir.join(format!(".{name}.tmp-{}{suffix}", std::process::id()))
+}
+
+/// How [`write_atomically`] writes a path.
+enum Target {
+    /// Temp file + rename onto this path (the path itself, or a symlink's target).
+    Replace(PathBuf),
+    /// Open and write in place (a device or a FIFO).
+    InPlace,
+}
+
+fn target(path: &Path) -> Result<Target, OutputError> {
+    let meta = match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(Target::Replace(path.to_path_buf()))
+        }
+        Err(e) => return Err(fail(path, e)),
+        Ok(m) => m,
+    };
+    if meta.file_type().is_symlink() {
+        let real = std::fs::canonicalize(path).map_err(|e| {
+            other(
+                path,
+                format!("a symlink whose target cannot be written ({e})"),
+            )
+        })?;
+        return match target(&real)? {
+            Target::Replace(p) => Ok(Target::Replace(p)),
+            Target::InPlace => Ok(Target::InPlace),
+        };
+    }
+    if meta.is_file() {
+        Ok(Target::Replace(path.to_path_buf()))
+    } else if meta.is_dir() {
+        Err(other(path, "is a directory; give a file name".to_string()))
+    } else {
+        Ok(Target::InPlace)
+    }
+}
+
+/// Writes `path` by the module's rule: `fill` writes the whole content into the buffered writer.
+pub fn write_atomically(
+    path: &Path,
+    fill: impl FnOnce(&mut BufWriter<&File>) -> std::io::Result<()>,
+) -> Result<(), OutputError> {
+    match target(path)? {
+        Target::InPlace => {
+            let file = OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(|e| fail(path, e))?;
+            let mut w = BufWriter::new(&file);
+            fill(&mut w)
+                .and_then(|_| w.flush())
+                .map_err(|e| fail(path, e))
+        }
+        Target::Replace(real) => {
+            let tmp = temp_beside(&real, "");
+            let result = (|| -> std::io::Result<()> {
+                let file = File::create(&tmp)?;
+                {
+                    let mut w = BufWriter::new(&file);
+                    fill(&mut w)?;
+                    w.flush()?;
+                }
+                file.sync_all()?;
+                std::fs::rename(&tmp, &real)
+            })();
+            result.map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                fail(path, e)
+            })
+        }
+    }
+}
+
+/// Refuses to write `out` when it is the same file as one of `inputs` (after symlinks and
+/// hard links: same device and inode), which the write would destroy before or while reading it.
+pub fn refuse_same_file<'a>(
+    out: &Path,
+    inputs: impl IntoIterator<Item = &'a Path>,
+) -> Result<(), OutputError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let Ok(o) = std::fs::metadata(out) else {
+            return Ok(());
+        };
+        if !o.is_file() {
+            return Ok(());
+        }
+        for input in inputs {
+            if let Ok(i) = std::fs::metadata(input) {
+                if (i.dev(), i.ino()) == (o.dev(), o.ino()) {
+                    return Err(other(
+                        out,
+                        format!(
+                            "is the input {}: choose another output path",
+                            input.display()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    for input in inputs {
+        if std::fs::canonicalize(input).ok() == std::fs::canonicalize(out).ok() && input.exists() {
+            return Err(other(
+                out,
+                format!(
+                    "is the input {}: choose another output path",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+        write_atomically(path, |w| w.write_all(bytes))
+    }
+
+    #[test]
+    fn regular_files_are_replaced_and_new_paths_created() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.bin");
+        write(&p, b"one").unwrap();
+        write(&p, b"two").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        // Nothing is left beside it.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // A failing fill leaves the old file and no temporary file.
+        let e = write_atomically(&p, |_| Err(std::io::Error::other("boom"))).unwrap_err();
+        assert!(e.to_string().contains("a.bin: boom"), "{e}");
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_are_written_in_place_symlinks_followed_directories_refused() {
+        use std::os::unix::fs::{symlink, FileTypeExt};
+        // /dev/null stays a device; /dev/full reports its full disk.
+        write(Path::new("/dev/null"), b"x").unwrap();
+        assert!(std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device());
+        if Path::new("/dev/full").exists() {
+            let e = write(Path::new("/dev/full"), b"x").unwrap_err();
+            assert_eq!(e.error.raw_os_error(), Some(28), "{e}"); // ENOSPC
+            assert!(std::fs::metadata("/dev/full")
+                .unwrap()
+                .file_type()
+                .is_char_device());
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let real = dir.path().join("real.txt");
+        std::fs::write(&real, b"old").unwrap();
+        let link = dir.path().join("link.txt");
+        symlink(&real, &link).unwrap();
+        write(&link, b"new").unwrap();
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(std::fs::read(&real).unwrap(), b"new");
+        let e = write(dir.path(), b"x").unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+        let dangling = dir.path().join("dangling");
+        symlink(dir.path().join("nowhere/x"), &dangling).unwrap();
+        assert!(write(&dangling, b"x").is_err());
+    }
+
+    #[test]
+    fn an_output_equal_to_an_input_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a");
+        let b = dir.path().join("b");
+        std::fs::write(&a, b"a").unwrap();
+        assert!(refuse_same_file(&b, [a.as_path()]).is_ok());
+        std::fs::write(&b, b"b").unwrap();
+        assert!(refuse_same_file(&b, [a.as_path()]).is_ok());
+        let same = dir.path().join(".").join("a");
+        let e = refuse_same_file(&same, [a.as_path()]).unwrap_err();
+        assert!(e.to_string().contains("is the input"), "{e}");
+    }
+}
