@@ -133,10 +133,13 @@ impl CrDistribution {
                         w.push(v);
                     }
                 }
-                if !w.iter().any(|&v| v > 0.0) {
+                // Weights are relative: scaled so the largest is 1, their sums stay finite (120
+                // weights of 1e308 would otherwise sum to infinity and normalise to NaN).
+                let max = w.iter().copied().fold(0.0, f64::max);
+                if max <= 0.0 {
                     return Err(bad("no positive weight".into()));
                 }
-                Ok(CrDistribution::Custom(w))
+                Ok(CrDistribution::Custom(w.iter().map(|v| v / max).collect()))
             }
         }
     }
@@ -592,6 +595,11 @@ mod tests {
             .is_err());
         assert!(CrDistribution::parse("custom:1,-2").is_err());
         assert!(CrDistribution::parse("custom:0,0").is_err());
+        // Issue 13: huge weights are relative weights like any others.
+        let huge = vec!["1e308"; 120].join(",");
+        let d = CrDistribution::parse(&format!("custom:{huge}")).unwrap();
+        let w = d.weights(121).unwrap();
+        assert_eq!(w, CrDistribution::Uniform.weights(121).unwrap());
         assert!(CrDistribution::parse("gauss").is_err());
         let r = ObstacleRatio::parse("1/2/4").unwrap().shares();
         assert!((r[2] - 4.0 / 7.0).abs() < 1e-15);

@@ -67,7 +67,9 @@ pub fn n_quotas(size: usize) -> [usize; 3] {
 pub fn select(index: &PoolIndex, size: usize, seed: u64) -> Result<Vec<u32>, ValidationError> {
     let mut rng = stream(seed, SELECTION_STREAM);
     let cells = index.cells() as usize;
-    let mut chosen = Vec::with_capacity(size);
+    // Grown as records are chosen, never sized by `size` itself: an absurd --size is a
+    // `NotEnough` error below, not a capacity overflow.
+    let mut chosen = Vec::new();
     for (i, &quota) in n_quotas(size).iter().enumerate() {
         let n = i + 1;
         let levels: Vec<usize> = (1..cells)
@@ -288,6 +290,18 @@ impl ValidationSet {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_absurd_size_is_not_enough_not_a_panic() {
+        let mut ix = PoolIndex::new(121);
+        for id in 0..30 {
+            ix.push(id, (id % 3 + 1) as u8, 60);
+        }
+        assert!(matches!(
+            select(&ix, usize::MAX, 1),
+            Err(ValidationError::NotEnough { n: 1, .. })
+        ));
+    }
 
     #[test]
     fn quotas_balance_n() {
