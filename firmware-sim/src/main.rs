@@ -8,7 +8,9 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
+use veer_host::output::StdoutError;
 use veer_host::scenario::format::ReadRules;
+use veer_host::{out, outln};
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
 use veer_sim::sensor::SensorNoise;
 use veer_sim::test_bench::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
@@ -314,24 +316,24 @@ fn write_file(path: &Path, samples: &[test_bench::Sample]) -> io::Result<()> {
         .map_err(|e| io::Error::new(e.error.kind(), e.to_string()))
 }
 
-fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), String> {
+fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), Box<dyn std::error::Error>> {
     let req = request(a)?;
     let run = test_bench::run(&req).map_err(|e| e.to_string())?;
     match &a.out {
         Some(path) => {
             write_file(path, &run.samples)
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-            print!("{}", run.summary);
+            out!("{}", run.summary);
         }
         None => {
             let stdout = io::stdout();
             let mut w = BufWriter::new(stdout.lock());
             test_bench::write_csv(&mut w, &run.samples)
-                .map_err(|e| format!("cannot write the CSV: {e}"))?;
+                .and_then(|_| w.flush())
+                .map_err(StdoutError)?;
             eprint!("{}", run.summary);
         }
     }
-    let _ = io::stdout().flush();
     Ok(())
 }
 
@@ -342,9 +344,9 @@ fn default_cmd() -> Result<(), SimError> {
     host::check_pair(&actor, &set)?;
     let (results, _) = host::run_set(&actor, &set, &SensorNoise::NONE, 0, None)?;
     let summary = host::summary(&set, &results);
-    println!("{}; no noise", describe(&actor, &set));
-    print!("{}", summary.table());
-    println!("success ratio: {:.4}", summary.overall.ratio());
+    outln!("{}; no noise", describe(&actor, &set));
+    out!("{}", summary.table());
+    outln!("success ratio: {:.4}", summary.overall.ratio());
     Ok(())
 }
 
@@ -448,17 +450,17 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
     let seed = a.inputs.seed;
     let (results, traces) = host::run_set(&actor, &set, &noise, seed, trace)?;
     let summary = host::summary(&set, &results);
-    println!("{}; {label}, seed {seed}", describe(&actor, &set));
+    outln!("{}; {label}, seed {seed}", describe(&actor, &set));
     if a.per_scenario {
-        print!("{}", host::scenarios_table(&set, &results));
+        out!("{}", host::scenarios_table(&set, &results));
     }
-    print!("{}", summary.table());
+    out!("{}", summary.table());
     if let (Some(path), Some(f)) = (&a.trace, trace) {
         let header = f.header();
         let mut parts: Vec<&str> = vec![&header];
         parts.extend(traces.iter().map(String::as_str));
         host::write_text(path, &parts)?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     if let Some(dir) = &a.out_dir {
         std::fs::create_dir_all(dir).map_err(|error| SimError::Io {
@@ -467,7 +469,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
         })?;
         let csv = dir.join("scenarios.csv");
         host::write_text(&csv, &[&host::scenarios_csv(&set, &results)])?;
-        println!("wrote {}", csv.display());
+        outln!("wrote {}", csv.display());
         #[cfg(feature = "plot")]
         for i in 0..a.plot.min(set.scenarios.len()) {
             let (r, rows) = host::trajectory(&actor, &set, i, &noise, seed)?;
@@ -490,10 +492,10 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
                     trace: &rows,
                 },
             )?;
-            println!("wrote {}", path.display());
+            outln!("wrote {}", path.display());
         }
     }
-    println!("success ratio: {:.4}", summary.overall.ratio());
+    outln!("success ratio: {:.4}", summary.overall.ratio());
     Ok(())
 }
 
@@ -503,7 +505,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
     let (actor, set) = load(&a.inputs)?;
     let mut kinds = a.models.clone();
     kinds.dedup();
-    println!("{}, seed {}", describe(&actor, &set), a.inputs.seed);
+    outln!("{}, seed {}", describe(&actor, &set), a.inputs.seed);
     let points = host::sweep(&actor, &set, &kinds, &values, a.inputs.seed, |p| {
         eprintln!(
             "{} {}: success ratio {:.4}",
@@ -512,7 +514,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
             p.summary.overall.ratio()
         )
     })?;
-    print!("{}", host::sweep_table(&kinds, &values, &points));
+    out!("{}", host::sweep_table(&kinds, &values, &points));
     std::fs::create_dir_all(&a.out_dir).map_err(|error| SimError::Io {
         path: a.out_dir.clone(),
         error,
@@ -520,7 +522,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
     let csv = a.out_dir.join("noise-sweep.csv");
     let png = a.out_dir.join("noise-sweep.png");
     host::write_text(&csv, &[&host::sweep_csv(&points)])?;
-    println!("wrote {}", csv.display());
+    outln!("wrote {}", csv.display());
     #[cfg(feature = "plot")]
     {
         let title = format!(
@@ -529,7 +531,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
             set.scenarios.len()
         );
         host::sweep_plot(&png, &title, &points)?;
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display());
     }
     #[cfg(not(feature = "plot"))]
     eprintln!("{} not drawn: {NO_PLOT}", png.display());
@@ -540,7 +542,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
 const NO_PLOT: &str = "this veer-sim was built without plots; \
 rebuild with `cargo build --release -p veer-sim --features plot`";
 
-fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), String> {
+fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), Box<dyn std::error::Error>> {
     let actor = match &a.actor {
         Some(p) => fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?,
         None => veer_sim::embedded::ACTOR
@@ -557,24 +559,25 @@ fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), String> {
         |_| {},
     )
     .map_err(|e| e.to_string())?;
-    io::stdout()
-        .write_all(text.as_bytes())
-        .map_err(|e| format!("cannot write: {e}"))
+    out!("{text}");
+    Ok(())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match &cli.command {
+    let result: Result<(), Box<dyn std::error::Error>> = match &cli.command {
         Some(Command::Maneuver(a)) => maneuver_cmd(a),
         Some(Command::FirmwareLines(a)) => firmware_lines_cmd(a),
-        Some(Command::Run(a)) => run_cmd(a).map_err(|e| e.to_string()),
-        Some(Command::Sweep(a)) => sweep_cmd(a).map_err(|e| e.to_string()),
-        None => default_cmd().map_err(|e| e.to_string()),
+        Some(Command::Run(a)) => run_cmd(a).map_err(Into::into),
+        Some(Command::Sweep(a)) => sweep_cmd(a).map_err(Into::into),
+        None => default_cmd().map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
-            eprintln!("error: {msg}");
+        // The reader of our output went away (`| head`): nothing more is wanted.
+        Err(e) if veer_host::output::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }

@@ -355,3 +355,44 @@ fn a_file_made_under_other_preset_values_is_refused_unless_accepted() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// Issue 13, defect 3: a closed pipe on stdout ends quietly, a full disk is a clear error; neither
+/// panics.
+#[cfg(unix)]
+#[test]
+fn stdout_failures_end_cleanly() {
+    use std::process::Stdio;
+    // 2000 per-scenario lines (> 64 KiB, a pipe's buffer): the writes block until the reader
+    // goes away, then fail with EPIPE.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_veer-sim"))
+        .args(["run", "--per-scenario"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && err.is_empty(),
+        "{:?}: {err}",
+        out.status
+    );
+
+    if Path::new("/dev/full").exists() {
+        let full = fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_veer-sim"))
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("writing to standard output: No space left"),
+            "{err}"
+        );
+    }
+}

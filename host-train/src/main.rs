@@ -19,6 +19,7 @@ use veer_host::scenario::pool::{
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
 use veer_host::scenario::stats::CrHistogram;
 use veer_host::scenario::validation;
+use veer_host::{out, outln};
 use veer_sim::sensor::SensorNoise;
 use veer_train::baseline::box_stats;
 #[cfg(feature = "onnx")]
@@ -462,6 +463,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of our output went away (`| head`): nothing more is wanted.
+        Err(e) if veer_host::output::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -582,7 +585,7 @@ fn import(a: Import) -> Result<()> {
             .model
             .context("an authors-layout directory needs --model (its files name none)")?;
         let imp = veer_host::scenario::authors::import(&a.file, model, a.grid, profile)?;
-        println!("{} (profile {})", imp.agreement.summary(), profile.name());
+        outln!("{} (profile {})", imp.agreement.summary(), profile.name());
         jsonl::Imported {
             model,
             records: imp.records,
@@ -635,7 +638,7 @@ fn sample(a: Sample) -> Result<()> {
     let mut s = Sampler::new(index, &a.cr, &a.ratio, a.seed)?;
     let fit = SamplerFit::draw(&mut s, a.count, a.out.is_some());
     let g = fit.gof;
-    println!(
+    outln!(
         "{} draws, {} {}: chi2 = {:.2}, df = {}, p = {:.4e} against the target (after renormalisation)",
         a.count, a.cr, ratio_str(&a.ratio), g.statistic, g.df, g.p_value
     );
@@ -646,7 +649,7 @@ fn sample(a: Sample) -> Result<()> {
         .map(|(k, w)| w * k as f64 / f64::from(cells))
         .sum::<f64>()
         / weights.iter().sum::<f64>();
-    println!(
+    outln!(
         "N_obst shares {:.4} / {:.4} / {:.4}; mean CR {:.4} (the distribution's own mean {:.4})",
         fit.share(1),
         fit.share(2),
@@ -684,7 +687,7 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
     let start = std::time::Instant::now();
     let profile = a.profile.profile;
     let st = box_stats(a.model, profile, rules, a.grid, a.samples, a.seed)?;
-    println!(
+    outln!(
         "baseline box, {}, profile {}, edge {} m, {} obstacles, seed {} ({:.1} s)",
         a.model,
         profile.name(),
@@ -693,7 +696,7 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
         a.seed,
         start.elapsed().as_secs_f64()
     );
-    print!("{}", st.table());
+    out!("{}", st.table());
     if let Some(png) = a.png {
         st.render_png(&png, &format!("baseline box, {} situations", st.total()))?;
         eprintln!("wrote {}", png.display());
@@ -743,7 +746,7 @@ fn pool_stats(a: PoolStats) -> Result<()> {
     }
     let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let h = f.header();
-    println!(
+    outln!(
         "{}: {} of model {}, profile {}, {} records, seed {}, grid {}",
         a.file.display(),
         h.kind,
@@ -754,7 +757,7 @@ fn pool_stats(a: PoolStats) -> Result<()> {
         Value::Grid(h.grid)
     );
     let hist = CrHistogram::of(&f)?;
-    print!("{}", hist.table());
+    out!("{}", hist.table());
     if let Some(png) = a.png {
         veer_host::scenario::stats::render_png(
             &hist,
@@ -854,19 +857,19 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     .context("installing the Ctrl-C handler")?;
     let r = train_on(&cfg, &dir, resume, &stop, !a.quiet, a.threads)?;
     match &r.last {
-        Some(m) => println!(
+        Some(m) => outln!(
             "{} steps, {} episodes, {:.0} steps/s; last validation success {:.4} (N=1 {:.3}, N=2 {:.3}, N=3 {:.3})",
             r.steps, r.episodes, r.steps_per_second, m.success, m.success_n[0], m.success_n[1], m.success_n[2]
         ),
-        None => println!("{} steps, {} episodes, {:.0} steps/s; no validation yet", r.steps, r.episodes, r.steps_per_second),
+        None => outln!("{} steps, {} episodes, {:.0} steps/s; no validation yet", r.steps, r.episodes, r.steps_per_second),
     }
     if r.interrupted {
-        println!(
+        outln!(
             "interrupted: resume with `veer-train train --resume {}`",
             dir.display()
         );
     } else {
-        println!("run directory: {}", dir.display());
+        outln!("run directory: {}", dir.display());
     }
     Ok(())
 }
@@ -888,13 +891,13 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         &scenarios,
         cells
     ))?;
-    println!(
+    outln!(
         "{} scenarios of {} ({})",
         records.len(),
         a.scenarios.display(),
         model.name()
     );
-    print!("{}", summary.table());
+    out!("{}", summary.table());
     if a.plot > 0 {
         let dir = a.plot_dir.clone().unwrap_or_else(|| {
             a.actor
@@ -924,7 +927,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
                     trace: &trace,
                 },
             )?;
-            println!("wrote {}", path.display());
+            outln!("wrote {}", path.display());
         }
     }
     Ok(())
@@ -950,23 +953,24 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         &m, &scenarios, &f32_actor
     ))?;
     if quantize::on_int8_grid(&actor) {
-        println!(
+        outln!(
             "weights on their int8 grid (quantization-aware training): one scale per layer input"
         );
     }
     let q8 = quantize::quantize(&actor, &calibration)?;
     write_atomically(&a.out, |w| std::io::Write::write_all(w, &q8))?;
     let acc = quantize::accuracy(&f32_bytes, &q8, &calibration)?;
-    println!(
+    outln!(
         "calibrated on {} observations from {} episodes of {}",
         calibration.len(),
         records.len(),
         a.calibrate.display()
     );
-    println!("wrote {} ({} bytes)", a.out.display(), q8.len());
-    println!(
+    outln!("wrote {} ({} bytes)", a.out.display(), q8.len());
+    outln!(
         "|a_int8 - a_f32| over the calibration observations: max {:.5}, mean {:.6}",
-        acc.max_abs, acc.mean_abs
+        acc.max_abs,
+        acc.mean_abs
     );
     let q8_actor = any_actor(&q8)?;
     let cells = file.header().cells();
@@ -977,7 +981,7 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
             &scenarios,
             cells
         ))?;
-        println!(
+        outln!(
             "success on {}: {name} {:.4}",
             a.calibrate.display(),
             s.overall.ratio()
@@ -1004,7 +1008,7 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
         actor.to_weights_file()?
     };
     write_atomically(&a.out, |w| std::io::Write::write_all(w, &bytes))?;
-    println!(
+    outln!(
         "wrote {} ({} bytes, widths {:?})",
         a.out.display(),
         bytes.len(),
@@ -1030,10 +1034,10 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
             .and_then(|l| l.split_whitespace().next().map(str::to_string))
             .unwrap_or_else(|| "?".into())
     };
-    println!("CPU: {cpu}; load average {} at start", load());
+    outln!("CPU: {cpu}; load average {} at start", load());
     let hp = veer_train::td3::Hyperparameters::default();
     let r = veer_train::bench::bench_steps_per_second(a.steps, hp.clone(), a.seed, a.threads)?;
-    println!(
+    outln!(
         "{} env steps ({} updates, {} episodes) on {} thread(s) in {:.2} s: {:.0} env steps/s with one update per step; update {:.1} µs",
         r.steps,
         r.updates,
@@ -1050,7 +1054,7 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
     match veer_train::bench::kernel_rates() {
         Some(k) => {
             let share = |x: f64| 100.0 * x / k.peak;
-            println!(
+            outln!(
                 "FMA peak of this core {:.1} GMAC/s (register-only burst); GEMM 128x128x32, hot: forward {:.1} ({:.0} %), input gradient {:.1} ({:.0} %), weight gradient {:.1} ({:.0} %); the whole update {:.1} GMAC/s ({:.0} % of peak{})",
                 k.peak,
                 k.forward,
@@ -1065,10 +1069,10 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
             );
         }
         None => {
-            println!("the whole update {update_rate:.1} GMAC/s (no AVX2+FMA: no peak to compare)")
+            outln!("the whole update {update_rate:.1} GMAC/s (no AVX2+FMA: no peak to compare)")
         }
     }
-    println!("load average {} at end", load());
+    outln!("load average {} at end", load());
     Ok(())
 }
 
@@ -1101,7 +1105,7 @@ fn curves_cmd(a: CurvesArgs) -> Result<()> {
         curves.push((label, points));
     }
     veer_host::plot::learning_curves(&a.out, &curves)?;
-    println!("wrote {}", a.out.display());
+    outln!("wrote {}", a.out.display());
     Ok(())
 }
 

@@ -288,3 +288,28 @@ fn outputs_keep_devices_links_and_inputs() {
         .is_symlink());
     assert!(std::fs::read_to_string(&target).unwrap().starts_with('{'));
 }
+
+/// Issue 13, defect 3: a full disk on stdout is a clear error, not a panic.
+#[cfg(unix)]
+#[test]
+fn stdout_on_a_full_disk_is_an_error() {
+    if !Path::new("/dev/full").exists() {
+        return;
+    }
+    let val = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.val");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(["pool", "stats", val])
+        .stdout(full)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(
+        err.trim(),
+        "error: writing to standard output: No space left on device (os error 28)"
+    );
+}

@@ -11,6 +11,11 @@
 //! - A directory (or a dangling symlink) is refused with its name.
 //!
 //! [`refuse_same_file`] keeps a command from writing over one of its inputs.
+//!
+//! Standard output goes through [`out!`](crate::out) and [`outln!`](crate::outln) (not `print!`,
+//! which panics when stdout fails): a failed write is a [`StdoutError`], which the binaries turn
+//! into a quiet end for a closed pipe (`veer-train pool stats … | head -1`) and a clear error
+//! otherwise (`> /dev/full`: no space left on device).
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -166,6 +171,68 @@ pub fn refuse_same_file<'a>(
         }
     }
     Ok(())
+}
+
+/// A write to standard output failed.
+#[derive(Debug, thiserror::Error)]
+#[error("writing to standard output: {0}")]
+pub struct StdoutError(pub std::io::Error);
+
+impl StdoutError {
+    /// Whether the reader went away (`| head`): the output is not wanted any more, so the
+    /// program ends quietly.
+    pub fn is_closed_pipe(&self) -> bool {
+        self.0.kind() == std::io::ErrorKind::BrokenPipe
+    }
+}
+
+/// Whether `e` (or its source chain) is a write to a closed pipe on standard output.
+pub fn is_closed_stdout(e: &(dyn std::error::Error + 'static)) -> bool {
+    let mut cur = Some(e);
+    while let Some(err) = cur {
+        if err
+            .downcast_ref::<StdoutError>()
+            .is_some_and(StdoutError::is_closed_pipe)
+        {
+            return true;
+        }
+        cur = err.source();
+    }
+    false
+}
+
+/// Writes `args` to standard output and flushes it (what [`out!`](crate::out) expands to).
+pub fn stdout(args: std::fmt::Arguments<'_>) -> Result<(), StdoutError> {
+    let mut o = std::io::stdout().lock();
+    o.write_fmt(args)
+        .and_then(|_| o.flush())
+        .map_err(StdoutError)
+}
+
+/// `print!` that returns a [`StdoutError`] through `?` instead of panicking.
+#[macro_export]
+macro_rules! out {
+    ($($t:tt)*) => {
+        $crate::output::stdout(format_args!($($t)*))?
+    };
+}
+
+/// `println!` that returns a [`StdoutError`] through `?` instead of panicking.
+#[macro_export]
+macro_rules! outln {
+    () => {
+        $crate::output::stdout(format_args!("\n"))?
+    };
+    ($($t:tt)*) => {
+        $crate::output::stdout(format_args!("{}\n", format_args!($($t)*)))?
+    };
+}
+
+/// A [`StdoutError`] as a message, for the CLIs whose commands report `String` errors.
+impl From<StdoutError> for String {
+    fn from(e: StdoutError) -> String {
+        e.to_string()
+    }
 }
 
 #[cfg(test)]

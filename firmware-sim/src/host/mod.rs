@@ -47,9 +47,18 @@ pub use report::*;
 pub use runs::*;
 pub use sweep::*;
 
+impl From<veer_host::output::StdoutError> for SimError {
+    fn from(e: veer_host::output::StdoutError) -> Self {
+        SimError::Stdout(e)
+    }
+}
+
 /// Everything that can go wrong on the host side; every variant names its file where it has one.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// Standard output could not be written (a closed pipe ends the program quietly).
+    #[error("{0}")]
+    Stdout(#[source] veer_host::output::StdoutError),
     /// A file could not be read or written.
     #[error("{path}: {error}")]
     Io {
