@@ -37,6 +37,12 @@ pub enum Error {
     BadShape,
     /// A weights file whose CRC-32 does not match its contents.
     Checksum,
+    /// An f32 weights file with a parameter that is NaN or infinite (index in file order: per
+    /// layer W row-major, then b).
+    NonFiniteWeight {
+        /// The parameter's index.
+        index: u32,
+    },
     /// An int8 actor file with a weight of −128, a scale that is not finite and positive, a
     /// multiplier outside [2³⁰, 2³¹) (and not 0), or a shift outside −31 ..= 30.
     BadQuantization,
@@ -71,6 +77,10 @@ impl fmt::Display for Error {
             Error::Truncated => write!(f, "weights file is truncated"),
             Error::BadShape => write!(f, "weights file declares impossible layer shapes"),
             Error::Checksum => write!(f, "weights file checksum mismatch (corrupted)"),
+            Error::NonFiniteWeight { index } => write!(
+                f,
+                "weights file parameter {index} (in file order) is NaN or infinite"
+            ),
             Error::BadQuantization => write!(
                 f,
                 "int8 actor file has an invalid weight, scale, multiplier or shift"

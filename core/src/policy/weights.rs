@@ -99,6 +99,17 @@ pub const fn header_len(layers: usize) -> usize {
     (28 + 2 * (layers + 1)).div_ceil(4) * 4
 }
 
+/// [`Error::NonFiniteWeight`] naming the first parameter that is NaN or infinite: the rule that
+/// [`Weights::parse`] and [`write`] apply, and veer-train applies to weights it is about to export.
+pub fn check_finite(params: impl IntoIterator<Item = f32>) -> Result<(), Error> {
+    match params.into_iter().position(|p| !p.is_finite()) {
+        Some(index) => Err(Error::NonFiniteWeight {
+            index: u32::try_from(index).unwrap_or(u32::MAX),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Number of f32 parameters of an MLP with these widths.
 pub fn param_count(widths: &[u16]) -> usize {
     widths
@@ -127,11 +138,19 @@ impl<'a> Weights<'a> {
         let head = header_len(layers);
         let payload_len = 4 * param_count(widths.get(..=layers).unwrap_or(&[]));
         let body = checked_body(bytes, head + payload_len + 4)?;
+        let payload = body.get(head..).unwrap_or(&[]);
+        // The one rule for every reader (the firmware, veer-sim, veer-train): an actor with a NaN
+        // or infinite parameter is refused here, not run.
+        check_finite(
+            payload
+                .chunks_exact(4)
+                .map(|c| <[u8; 4]>::try_from(c).map_or(f32::NAN, f32::from_le_bytes)),
+        )?;
         Ok(Weights {
             widths,
             layers,
             name,
-            payload: body.get(head..).unwrap_or(&[]),
+            payload,
         })
     }
 
@@ -183,6 +202,7 @@ pub fn write(model: &str, widths: &[u16], params: &[f32], out: &mut [u8]) -> Res
     if params.len() != param_count(widths) || model.len() > NAME_LEN {
         return Err(Error::BadShape);
     }
+    check_finite(params.iter().copied())?;
     let total = file_len(widths);
     let out = out.get_mut(..total).ok_or(Error::Truncated)?;
     out.fill(0);
@@ -210,4 +230,36 @@ pub fn write(model: &str, widths: &[u16], params: &[f32], out: &mut [u8]) -> Res
 /// Length of a weights file with these widths.
 pub fn file_len(widths: &[u16]) -> usize {
     header_len(widths.len().saturating_sub(1)) + 4 * param_count(widths) + 4
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_parameter_is_refused_on_write_and_on_parse() {
+        let widths = [3u16, 4, 2];
+        let mut params = [0.25f32; 26];
+        let mut file = [0u8; 256];
+        let len = file_len(&widths);
+        write("point-mass", &widths, &params, &mut file[..len]).unwrap();
+        assert!(Weights::parse(&file[..len]).is_ok());
+        params[7] = f32::NAN;
+        assert_eq!(
+            write("point-mass", &widths, &params, &mut file[..len]),
+            Err(Error::NonFiniteWeight { index: 7 })
+        );
+        // A file edited to hold an infinity, its checksum recomputed: refused by the parser,
+        // which every reader (firmware, veer-sim, veer-train) goes through.
+        params[7] = 0.25;
+        write("point-mass", &widths, &params, &mut file[..len]).unwrap();
+        let at = header_len(2) + 4 * 9;
+        file[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
+        let crc = crc32fast::hash(&file[..len - 4]);
+        file[len - 4..len].copy_from_slice(&crc.to_le_bytes());
+        assert_eq!(
+            Weights::parse(&file[..len]).map(|_| ()),
+            Err(Error::NonFiniteWeight { index: 9 })
+        );
+    }
 }

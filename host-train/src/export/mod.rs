@@ -53,10 +53,7 @@ impl ActorParams {
                 self.params.len()
             );
         }
-        if let Some(i) = self.params.iter().position(|p| !p.is_finite()) {
-            bail!("parameter {i} is not finite");
-        }
-        Ok(())
+        Ok(weights::check_finite(self.params.iter().copied())?)
     }
 
     /// The `VEERACTR` weights file.
