@@ -113,7 +113,12 @@ struct SweepArgs {
     #[command(flatten)]
     inputs: Files,
     /// Noise levels: LO:HI:STEP, a comma list or one value, each in [0, 1] (σ; p for dropout).
-    #[arg(long, value_name = "GRID", default_value = "0:0.3:0.05")]
+    #[arg(
+        long,
+        value_name = "GRID",
+        default_value = "0:0.3:0.05",
+        allow_hyphen_values = true
+    )]
     sigma: String,
     /// Noise models to sweep, comma-separated.
     #[arg(

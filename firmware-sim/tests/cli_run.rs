@@ -396,3 +396,16 @@ fn stdout_failures_end_cleanly() {
         );
     }
 }
+
+/// Issue 13, defect 10: a negative noise level is a value that the range check refuses, not an
+/// unknown flag.
+#[test]
+fn negative_noise_levels_reach_the_range_check() {
+    let out = veer_sim(&["sweep", "--sigma", "-0.1:0.3:0.1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("-0.1 is out of range"), "{err}");
+    let out = veer_sim(&["run", "--noise", "additive", "--sigma", "-1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("out of range"), "{err}");
+}

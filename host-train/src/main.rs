@@ -122,13 +122,15 @@ struct TrainArgs {
     /// Risk profile of the episodes, pool and validation set: authors (default) or paper-text.
     #[arg(long, value_parser = parse_profile)]
     profile: Option<RiskProfile>,
-    /// Training environment: CR scenarios (the paper's method) or the random baseline box.
+    /// Training environment: CR scenarios (the paper's method) or the random baseline box
+    /// [default: scenarios].
     #[arg(long, value_enum)]
     env: Option<EnvKind>,
-    /// CR distribution: mu0-s0.2 … mu1-s0.2, uniform, bin0-0.2 … bin0.8-1, custom:…, file:PATH.
+    /// CR distribution: mu0-s0.2 … mu1-s0.2, uniform, bin0-0.2 … bin0.8-1, custom:…, file:PATH
+    /// [default: mu1-s0.2].
     #[arg(long)]
     cr_dist: Option<String>,
-    /// Obstacle ratio 1/2/4, 1/1/1, 4/2/1 or a/b/c.
+    /// Obstacle ratio 1/2/4, 1/1/1, 4/2/1 or a/b/c [default: 1/2/4].
     #[arg(long)]
     obstacles: Option<String>,
     /// Scenario pool of the model (`veer-train pool build`); needed by --env scenarios.
@@ -174,7 +176,8 @@ struct EvalArgs {
     profile: ProfileArg,
     #[command(flatten)]
     file_preset: FilePresetArg,
-    /// The actor: a veer weights file (.veer) or an ONNX model (.onnx).
+    /// The actor: a veer f32 weights file (VEERACTR, .veer), an int8 actor (VEERQACT, .q8; told
+    /// apart by the magic bytes) or an ONNX model (.onnx).
     actor: PathBuf,
     /// Scenario file (validation set or pool) to evaluate on.
     #[arg(long)]
@@ -264,7 +267,7 @@ struct ValidationBuild {
     size: usize,
     /// Without --pool: generate until every N_obst has this many times its quota of scenarios
     /// with 0 < CR < 1 to choose from.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     oversample: f64,
     /// Without --pool: give up after generating this many scenarios.
     #[arg(long, default_value_t = 20_000_000)]
@@ -375,7 +378,7 @@ struct BaselineStats {
     #[arg(long)]
     seed: u64,
     /// Box edge, m (SPEC §7: 35 m for the point mass).
-    #[arg(long, default_value_t = 35.0)]
+    #[arg(long, default_value_t = 35.0, allow_negative_numbers = true)]
     edge: f32,
     /// Obstacles in the box (at most 5).
     #[arg(long, default_value_t = 5)]
@@ -495,11 +498,24 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Sizes rayon's global pool (once per process).
-fn set_threads(threads: Option<usize>) -> Result<()> {
-    if let Some(t) = threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
+/// `--threads`, checked: 1 up to 4 per core (more only thrashes; issue 13 saw a load of 300).
+fn check_threads(threads: Option<usize>) -> Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match threads {
+        Some(0) => bail!("--threads must be at least 1"),
+        Some(t) if t > 4 * cores => {
+            bail!(
+                "--threads {t} is more than 4 per core (this machine has {cores}; at most {})",
+                4 * cores
+            )
         }
+        _ => Ok(()),
+    }
+}
+
+fn set_threads(threads: Option<usize>) -> Result<()> {
+    check_threads(threads)?;
+    if let Some(t) = threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()
@@ -510,6 +526,12 @@ fn set_threads(threads: Option<usize>) -> Result<()> {
 
 fn validation_build(a: ValidationBuild) -> Result<()> {
     refuse_same_file(&a.out, a.pool.as_deref())?;
+    if !(a.oversample >= 1.0 && a.oversample.is_finite()) {
+        bail!(
+            "--oversample {} must be a finite number >= 1 (times each N_obst's quota)",
+            a.oversample
+        );
+    }
     set_threads(a.threads)?;
     let (records, grid) = match &a.pool {
         Some(path) => {
@@ -705,9 +727,7 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
 }
 
 fn pool_build(a: PoolBuild) -> Result<()> {
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
+    check_threads(a.threads)?;
     let opts = BuildOptions {
         grid: a.grid,
         threads: a.threads,

@@ -313,3 +313,73 @@ fn stdout_on_a_full_disk_is_an_error() {
         "error: writing to standard output: No space left on device (os error 28)"
     );
 }
+
+/// Issue 13, defect 8: an absurd thread count is refused, nothing is written.
+#[test]
+fn absurd_thread_counts_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p.pool");
+    let o = out.to_str().unwrap();
+    let base = [
+        "--model",
+        "point-mass",
+        "--size",
+        "100",
+        "--seed",
+        "1",
+        "--out",
+        o,
+    ];
+    for t in ["0", "100000"] {
+        let mut args = vec!["pool", "build", "--threads", t];
+        args.extend(base);
+        fails(&args, "--threads");
+    }
+    assert!(!out.exists());
+}
+
+/// Issue 13, defect 10: negative numbers reach the value checks (not read as flags), and the
+/// help names what it should.
+#[test]
+fn negative_numbers_are_values_and_help_is_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v.val");
+    let o = out.to_str().unwrap();
+    let args = [
+        "validation",
+        "build",
+        "--model",
+        "point-mass",
+        "--size",
+        "30",
+        "--seed",
+        "1",
+    ];
+    let mut a = args.to_vec();
+    a.extend(["--oversample", "-1", "--out", o]);
+    fails(&a, "--oversample -1 must be a finite number >= 1");
+    fails(
+        &[
+            "baseline-stats",
+            "--model",
+            "point-mass",
+            "--samples",
+            "10",
+            "--seed",
+            "1",
+            "--edge",
+            "-1",
+        ],
+        "--edge must be a positive",
+    );
+    assert!(!out.exists());
+    assert!(ok(&["eval", "--help"]).contains("VEERQACT"));
+    let train = ok(&["train", "--help"]);
+    for d in [
+        "[default: scenarios]",
+        "[default: mu1-s0.2]",
+        "[default: 1/2/4]",
+    ] {
+        assert!(train.contains(d), "train --help lacks {d}");
+    }
+}
