@@ -740,6 +740,12 @@ fn pool_build(a: PoolBuild) -> Result<()> {
     if r.torn_bytes > 0 {
         eprintln!("cut a torn last record ({} bytes)", r.torn_bytes);
     }
+    if r.repaired > 0 {
+        eprintln!(
+            "rewrote {} damaged records at the end (they did not match the generator)",
+            r.repaired
+        );
+    }
     if r.resumed_from > 0 {
         eprintln!("resumed after {} existing records", r.resumed_from);
     }

@@ -210,3 +210,24 @@ fn reader_rejects_bad_files_with_typed_errors() {
     assert!(matches!(missing, FormatError::Io { .. }));
     assert_eq!(ScenarioFile::open(&p).unwrap().len(), 10);
 }
+
+/// Issue 13, defect 10: a crash that left whole records of zeros at the end (the file extended,
+/// the data never written) is repaired on resume, not kept.
+#[test]
+fn zero_filled_tail_records_are_rewritten_on_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.pool"), dir.path().join("b.pool"));
+    let mut opts = BuildOptions::new(ModelKind::PointMass, 3000, 5);
+    opts.progress = false;
+    build_pool(&a, &opts).unwrap();
+    // b: the first 2000 records, then 100 records of zeros.
+    let mut half = opts.clone();
+    half.size = 2000;
+    build_pool(&b, &half).unwrap();
+    let len = std::fs::metadata(&b).unwrap().len();
+    truncate(&b, len + 100 * RECORD_LEN as u64);
+    let r = build_pool(&b, &opts).unwrap();
+    assert_eq!((r.repaired, r.resumed_from, r.total), (100, 2000, 3000));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    ScenarioFile::open(&b).unwrap().read_all().unwrap();
+}

@@ -96,6 +96,10 @@ pub struct BuildReport {
     pub resumed_from: u64,
     /// Bytes of a torn last record that were cut.
     pub torn_bytes: u64,
+    /// Whole records at the end that did not hold what the generator gives for their index
+    /// (zero-filled by a crash between a file extension and its data, say) and were cut and
+    /// written again.
+    pub repaired: u64,
     /// Records written by this run.
     pub written: u64,
     /// Records in the file now.
@@ -217,6 +221,24 @@ fn build_with<D: Dynamics + Sync>(
     };
     let start = Instant::now();
     let batch = CHUNK * 8 * threads as u64;
+    // The last batch before a crash may be on disk only in part (whole records of zeros, say):
+    // records are a pure function of (seed, i), so it is checked against the generator and cut
+    // from the first record that differs.
+    let good = first_bad_record(
+        &mut file,
+        path,
+        &generator,
+        &workers,
+        have.saturating_sub(batch),
+        have,
+    )?;
+    if good < have {
+        let end = HEADER_LEN as u64 + good * RECORD_LEN as u64;
+        file.set_len(end).map_err(io(path))?;
+        file.sync_all().map_err(io(path))?;
+        file.seek(SeekFrom::Start(end)).map_err(io(path))?;
+    }
+    let (repaired, have) = (have - good, good);
     let mut next = have;
     while next < target {
         let end = target.min(next + batch);
@@ -248,10 +270,38 @@ fn build_with<D: Dynamics + Sync>(
     Ok(BuildReport {
         resumed_from: have,
         torn_bytes: torn,
+        repaired,
         written: next - have,
         total: next.max(have),
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The first index in `lo..hi` whose record in `file` differs from the generator's (`hi` if none).
+/// Leaves the file position anywhere.
+fn first_bad_record<D: Dynamics + Sync>(
+    file: &mut File,
+    path: &Path,
+    generator: &Generator<D>,
+    workers: &rayon::ThreadPool,
+    lo: u64,
+    hi: u64,
+) -> Result<u64, FormatError> {
+    if lo >= hi {
+        return Ok(hi);
+    }
+    let mut stored = vec![0u8; ((hi - lo) as usize) * RECORD_LEN];
+    file.seek(SeekFrom::Start(HEADER_LEN as u64 + lo * RECORD_LEN as u64))
+        .map_err(io(path))?;
+    file.read_exact(&mut stored).map_err(io(path))?;
+    let bad = workers.install(|| {
+        stored
+            .par_chunks(RECORD_LEN)
+            .enumerate()
+            .find_first(|(k, b)| generator.record(lo + *k as u64).to_bytes()[..] != b[..])
+            .map(|(k, _)| k as u64)
+    });
+    Ok(bad.map_or(hi, |k| lo + k))
 }
 
 /// A memory-mapped scenario file (a pool or a validation set), checked on open.
