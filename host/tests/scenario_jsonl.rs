@@ -94,3 +94,18 @@ fn import_recomputes_the_cr_and_warns_on_disagreement() {
         imp.warnings[0]
     );
 }
+
+/// Issue 13, defect 9: invalid UTF-8 is reported with its line; a byte-order mark is skipped,
+/// and CRLF line ends are accepted.
+#[test]
+fn utf8_errors_name_the_line_and_a_bom_is_skipped() {
+    let p = std::path::Path::new("x.jsonl");
+    let import = |b: &[u8]| jsonl::import_bytes(b, p, Grid::default(), None, RiskProfile::Authors);
+    let mut bad = format!("{GOOD}\n{GOOD}\n").into_bytes();
+    let at = GOOD.len() + 1 + 5;
+    bad[at] = 0xFF;
+    let e = import(&bad).unwrap_err().to_string();
+    assert!(e.contains("x.jsonl:2:") && e.contains("not UTF-8"), "{e}");
+    let bom = format!("\u{FEFF}{GOOD}\r\n{GOOD}\r\n");
+    assert_eq!(import(bom.as_bytes()).unwrap().records.len(), 2);
+}

@@ -17,7 +17,7 @@ use super::pool::{write_atomically, ScenarioFile};
 use crate::model::ModelKind;
 use crate::with_model;
 use serde::{Deserialize, Serialize};
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use veer_core::obstacle::Obstacle;
 use veer_core::preset::RiskProfile;
@@ -187,16 +187,31 @@ pub fn import(
     model: Option<ModelKind>,
     profile: RiskProfile,
 ) -> Result<Imported, JsonlError> {
-    let file = std::fs::File::open(path).map_err(|error| JsonlError::Io {
+    let bytes = std::fs::read(path).map_err(|error| JsonlError::Io {
         path: path.to_path_buf(),
         error,
     })?;
+    import_bytes(&bytes, path, grid, model, profile)
+}
+
+/// [`import`] of a file's bytes (`path` labels the messages): UTF-8 is checked line by line, so
+/// an invalid byte is reported with its line; a UTF-8 byte-order mark at the start is skipped.
+pub fn import_bytes(
+    bytes: &[u8],
+    path: &Path,
+    grid: Grid,
+    model: Option<ModelKind>,
+    profile: RiskProfile,
+) -> Result<Imported, JsonlError> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let mut lines = Vec::new();
-    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(|error| JsonlError::Io {
+    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line = std::str::from_utf8(raw).map_err(|e| JsonlError::Line {
             path: path.to_path_buf(),
-            error,
+            line: i + 1,
+            message: format!("not UTF-8 (invalid byte at column {})", e.valid_up_to() + 1),
         })?;
+        let line = line.strip_suffix('\r').unwrap_or(line);
         if !line.trim().is_empty() {
             lines.push((i + 1, line));
         }
