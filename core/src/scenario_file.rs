@@ -469,7 +469,8 @@ impl Header {
         }
         let stored = u32::from_le_bytes(bytes(b, 92));
         let computed = crc32fast::hash(b.get(..92).unwrap_or(&[]));
-        if stored != computed {
+        // Fuzzing builds skip the checksum (as veer-core's weights parser does).
+        if stored != computed && !cfg!(fuzzing) {
             return Err(FileError::HeaderChecksum { stored, computed });
         }
         let [kind, profile] = bytes::<2>(b, 10);

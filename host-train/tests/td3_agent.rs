@@ -62,6 +62,21 @@ fn same_seed_same_bits_other_seed_other_bits() {
 }
 
 #[test]
+fn absurd_layer_counts_are_refused_without_overflow() {
+    // Found by fuzzing the checkpoint reader: `hidden_layers + 1` overflowed.
+    for hidden_layers in [0, 4, usize::MAX] {
+        let hp = Hyperparameters {
+            hidden_layers,
+            ..Hyperparameters::default()
+        };
+        assert!(matches!(
+            hp.validate(),
+            Err(Td3Error::InvalidHyperparameter(_))
+        ));
+    }
+}
+
+#[test]
 fn two_threads_give_the_bits_of_one() {
     // The paper's widths (the AVX2 tiles and their ragged edges as in training), both parities
     // of the policy delay, the replay buffer wrapped.

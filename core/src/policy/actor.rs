@@ -112,7 +112,13 @@ impl<'a> Actor<'a> {
             core::mem::swap(&mut a, &mut b);
             n = n_out;
         }
-        for (o, y) in out.iter_mut().zip(a.iter().take(n)) {
+        // Finite weights can still overflow (1e38 · 1e38 = inf, inf − inf = NaN): an output that
+        // is not finite is an error, never an action (found by fuzzing the weights file).
+        let y = a.get(..n).unwrap_or(&[]);
+        if y.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite("actor output"));
+        }
+        for (o, y) in out.iter_mut().zip(y) {
             *o = *y;
         }
         Ok(())
@@ -137,6 +143,24 @@ mod tests {
     use super::*;
     use crate::policy::kernel::tests::Lcg;
     use std::vec::Vec;
+
+    #[test]
+    fn an_overflowing_actor_is_an_error_not_a_nan_action() {
+        // Finite weights of ±3e38: the hidden sums overflow to +inf, the output's to inf − inf.
+        let widths = [2u16, 2, 2];
+        let params = [3e38f32, 3e38, 3e38, 3e38, 0.0, 0.0, 3e38, -3e38, 3e38, -3e38, 0.0, 0.0];
+        let mut file = [0u8; 128];
+        let len = crate::policy::weights::file_len(&widths);
+        crate::policy::weights::write("point-mass", &widths, &params, &mut file[..len]).unwrap();
+        let actor = Actor::from_bytes(&file[..len]).unwrap();
+        let mut y = [0.0f32; 2];
+        assert_eq!(
+            actor.forward(&[1.0, 1.0], &mut y),
+            Err(Error::NonFinite("actor output"))
+        );
+        assert!(actor.act(&[1.0, 1.0]).is_err());
+        assert!(actor.forward(&[0.0, 0.0], &mut y).is_ok());
+    }
 
     #[test]
     fn dots_keep_the_bits_of_the_scalar_dot_product() {

@@ -82,7 +82,9 @@ pub(crate) fn checked_body(bytes: &[u8], total: usize) -> Result<&[u8], Error> {
     }
     let (body, crc) = bytes.split_at(total - 4);
     let stored = u32::from_le_bytes(crc.try_into().map_err(|_| Error::Truncated)?);
-    if crc32fast::hash(body) != stored {
+    // Fuzzing builds (`--cfg fuzzing`, set by cargo-fuzz) skip the checksum so that mutated
+    // inputs reach the checks behind it; every other build checks it.
+    if crc32fast::hash(body) != stored && !cfg!(fuzzing) {
         return Err(Error::Checksum);
     }
     Ok(body)

@@ -266,7 +266,8 @@ impl Td3 {
         }
         let (body, crc) = bytes.split_at(bytes.len() - 4);
         let stored = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
-        if crc32fast::hash(body) != stored {
+        // Fuzzing builds skip the checksum so that mutated inputs reach the checks behind it.
+        if crc32fast::hash(body) != stored && !cfg!(fuzzing) {
             return Err(Td3Error::Checksum);
         }
         let mut s = Source { b: &body[HEAD..] };

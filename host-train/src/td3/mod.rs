@@ -147,10 +147,10 @@ impl Hyperparameters {
         if !nonneg(self.target_noise) || !nonneg(self.target_noise_clip) {
             return bad("target noise and its clip must be >= 0");
         }
-        // veer-core's weights file holds at most MAX_LAYERS layers.
-        if self.hidden_layers == 0
-            || self.hidden_layers + 1 > veer_core::policy::weights::MAX_LAYERS
-        {
+        // veer-core's weights file holds at most MAX_LAYERS layers (hidden + output; written
+        // without `+ 1`, which overflows for a crafted hidden_layers = usize::MAX: found by
+        // fuzzing the checkpoint reader).
+        if self.hidden_layers == 0 || self.hidden_layers >= veer_core::policy::weights::MAX_LAYERS {
             return bad("hidden_layers must be in 1 ..= 3");
         }
         if self.hidden_neurons == 0 || self.hidden_neurons > MAX_WIDTH {
