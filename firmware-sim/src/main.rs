@@ -468,9 +468,9 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
         outln!("wrote {}", path.display());
     }
     if let Some(dir) = &a.out_dir {
-        std::fs::create_dir_all(dir).map_err(|error| SimError::Io {
-            path: dir.clone(),
-            error,
+        veer_host::output::create_dir(dir).map_err(|e| SimError::Io {
+            path: e.path,
+            error: e.error,
         })?;
         let csv = dir.join("scenarios.csv");
         host::write_text(&csv, &[&host::scenarios_csv(&set, &results)])?;
@@ -520,9 +520,9 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
         )
     })?;
     out!("{}", host::sweep_table(&kinds, &values, &points));
-    std::fs::create_dir_all(&a.out_dir).map_err(|error| SimError::Io {
-        path: a.out_dir.clone(),
-        error,
+    veer_host::output::create_dir(&a.out_dir).map_err(|e| SimError::Io {
+        path: e.path,
+        error: e.error,
     })?;
     let csv = a.out_dir.join("noise-sweep.csv");
     let png = a.out_dir.join("noise-sweep.png");

@@ -7,7 +7,9 @@ use veer_core::scenario_file::{HEADER_LEN, RECORD_LEN};
 use veer_train::td3::{Hyperparameters, Td3};
 
 fn put(target: &str, name: &str, bytes: &[u8]) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("corpus").join(target);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("corpus")
+        .join(target);
     fs::create_dir_all(&dir).expect("corpus dir");
     fs::write(dir.join(name), bytes).expect("seed written");
 }
@@ -15,14 +17,26 @@ fn put(target: &str, name: &str, bytes: &[u8]) {
 fn main() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
     let read = |name: &str| fs::read(data.join(name)).expect("a shipped file");
-    put("actor_f32", "point-mass.actor.veer", &read("point-mass.actor.veer"));
+    put(
+        "actor_f32",
+        "point-mass.actor.veer",
+        &read("point-mass.actor.veer"),
+    );
     for m in ["point-mass", "robot", "kvlcc2"] {
-        put("actor_int8", &format!("{m}.actor.q8"), &read(&format!("{m}.actor.q8")));
+        put(
+            "actor_int8",
+            &format!("{m}.actor.q8"),
+            &read(&format!("{m}.actor.q8")),
+        );
     }
     // The header and 12 records of each shipped validation set (libFuzzer's inputs stay small).
     for m in ["point-mass", "robot", "kvlcc2"] {
         let val = read(&format!("{m}.val"));
-        put("scenario_file", &format!("{m}.val"), &val[..HEADER_LEN + 12 * RECORD_LEN]);
+        put(
+            "scenario_file",
+            &format!("{m}.val"),
+            &val[..HEADER_LEN + 12 * RECORD_LEN],
+        );
     }
     put(
         "jsonl",

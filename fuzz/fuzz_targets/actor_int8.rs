@@ -5,7 +5,9 @@ use veer_core::policy::quantized::QuantizedActor;
 use veer_core::policy::Policy;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(actor) = QuantizedActor::from_bytes(data) else { return };
+    let Ok(actor) = QuantizedActor::from_bytes(data) else {
+        return;
+    };
     let n = actor.input_len();
     if let Ok(a) = actor.act(&vec![0.5; n]) {
         assert!(a.au().is_finite() && a.ar().is_finite());

@@ -18,9 +18,16 @@ fuzz_target!(|data: &[u8]| {
     let agent = State::new(b.f32(), b.f32(), b.f32(), b.f32(), b.f32(), b.f32());
     let n = usize::from(b.u8() % 5);
     let obstacles: Vec<Obstacle> = (0..n)
-        .map(|_| Obstacle { x: b.f32(), y: b.f32(), psi: b.f32(), speed: b.f32() })
+        .map(|_| Obstacle {
+            x: b.f32(),
+            y: b.f32(),
+            psi: b.f32(),
+            speed: b.f32(),
+        })
         .collect();
-    let Ok(s) = Scenario::new(agent, &obstacles) else { return };
+    let Ok(s) = Scenario::new(agent, &obstacles) else {
+        return;
+    };
     let risk = match model {
         0 => collision_risk(&PointMass::default(), &s, &grid),
         1 => collision_risk(&Bicycle::default(), &s, &grid),

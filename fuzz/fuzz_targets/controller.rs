@@ -20,7 +20,12 @@ fuzz_target!(|data: &[u8]| {
     let own = State::new(b.f32(), b.f32(), b.f32(), b.f32(), b.f32(), b.f32());
     let n = usize::from(b.u8() % 6);
     let obstacles: Vec<Obstacle> = (0..n)
-        .map(|_| Obstacle { x: b.f32(), y: b.f32(), psi: b.f32(), speed: b.f32() })
+        .map(|_| Obstacle {
+            x: b.f32(),
+            y: b.f32(),
+            psi: b.f32(),
+            speed: b.f32(),
+        })
         .collect();
     if let Ok(a) = c.action(&own, &obstacles) {
         assert!(a.au().abs() <= 1.0 && a.ar().abs() <= 1.0);

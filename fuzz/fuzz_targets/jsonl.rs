@@ -8,7 +8,13 @@ use veer_host::scenario::jsonl;
 
 fuzz_target!(|data: &[u8]| {
     let grid = Grid::new(3, 3).expect("a 3 x 3 grid");
-    if let Ok(imp) = jsonl::import_bytes(data, Path::new("fuzz.jsonl"), grid, None, RiskProfile::Authors) {
+    if let Ok(imp) = jsonl::import_bytes(
+        data,
+        Path::new("fuzz.jsonl"),
+        grid,
+        None,
+        RiskProfile::Authors,
+    ) {
         for r in &imp.records {
             assert!(r.scenario().is_ok() && u32::from(r.hits) <= grid.cells());
         }

@@ -20,9 +20,17 @@ fuzz_target!(|data: &[u8]| {
     let agent = State::new(b.f32(), b.f32(), b.f32(), b.f32(), b.f32(), b.f32());
     let n = usize::from(b.u8() % 6);
     let obstacles: Vec<Obstacle> = (0..n)
-        .map(|_| Obstacle { x: b.f32(), y: b.f32(), psi: b.f32(), speed: b.f32() })
+        .map(|_| Obstacle {
+            x: b.f32(),
+            y: b.f32(),
+            psi: b.f32(),
+            speed: b.f32(),
+        })
         .collect();
     if let Ok(o) = Observation::build(&preset, &agent, &obstacles) {
-        assert!(o.as_slice().iter().all(|v| v.is_finite() && v.abs() <= FEATURE_BOUND));
+        assert!(o
+            .as_slice()
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= FEATURE_BOUND));
     }
 });

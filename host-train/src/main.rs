@@ -931,7 +931,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
                 .map(|p| p.to_path_buf())
                 .unwrap_or_default()
         });
-        std::fs::create_dir_all(&dir)?;
+        veer_host::output::create_dir(&dir)?;
         for (i, (r, scenario)) in records.iter().zip(&scenarios).take(a.plot).enumerate() {
             let (res, trace) = veer_host::with_model!(model, profile, |m| veer_sim::batch::trace(
                 &Controller::new(actor, m)?,

@@ -576,7 +576,7 @@ fn run<D: Dynamics + Clone + Sync>(
 
     // Only now, with every input checked, does the run directory get its files: a run that
     // fails to start leaves nothing behind.
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    veer_host::output::create_dir(dir)?;
     write_file(&config_path, config_text.as_bytes())?;
 
     let bar = if show {

@@ -383,3 +383,56 @@ fn negative_numbers_are_values_and_help_is_complete() {
         assert!(train.contains(d), "train --help lacks {d}");
     }
 }
+
+/// Issue 13, defect 9: a directory or a device as a scenario file, and a file as an output
+/// directory, are named for what they are.
+#[cfg(unix)]
+#[test]
+fn wrong_kinds_of_paths_are_named() {
+    let actor = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.actor.veer");
+    let val = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.val");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    fails(
+        &["eval", actor, "--scenarios", d],
+        "is a directory, not a scenario file",
+    );
+    fails(
+        &["eval", actor, "--scenarios", "/dev/null"],
+        "is not a regular file",
+    );
+    let file = dir.path().join("f");
+    std::fs::write(&file, b"x").unwrap();
+    let f = file.to_str().unwrap();
+    fails(
+        &[
+            "train",
+            "--model",
+            "point-mass",
+            "--env",
+            "baseline",
+            "--validation",
+            val,
+            "--steps",
+            "100",
+            "--out",
+            f,
+        ],
+        "exists and is not a directory",
+    );
+    fails(
+        &[
+            "eval",
+            actor,
+            "--scenarios",
+            val,
+            "--limit",
+            "2",
+            "--plot",
+            "1",
+            "--plot-dir",
+            f,
+        ],
+        "exists and is not a directory",
+    );
+}

@@ -129,6 +129,18 @@ pub fn write_atomically(
     }
 }
 
+/// Creates the output directory `dir` (and its parents); a path that exists and is not a
+/// directory is an error saying so (not "File exists").
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(other(
+            dir,
+            "exists and is not a directory (an output directory was asked for)".into(),
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| fail(dir, e))
+}
+
 /// Refuses to write `out` when it is the same file as one of `inputs` (after symlinks and
 /// hard links: same device and inode), which the write would destroy before or while reading it.
 pub fn refuse_same_file<'a>(

@@ -148,7 +148,9 @@ mod tests {
     fn an_overflowing_actor_is_an_error_not_a_nan_action() {
         // Finite weights of ±3e38: the hidden sums overflow to +inf, the output's to inf − inf.
         let widths = [2u16, 2, 2];
-        let params = [3e38f32, 3e38, 3e38, 3e38, 0.0, 0.0, 3e38, -3e38, 3e38, -3e38, 0.0, 0.0];
+        let params = [
+            3e38f32, 3e38, 3e38, 3e38, 0.0, 0.0, 3e38, -3e38, 3e38, -3e38, 0.0, 0.0,
+        ];
         let mut file = [0u8; 128];
         let len = crate::policy::weights::file_len(&widths);
         crate::policy::weights::write("point-mass", &widths, &params, &mut file[..len]).unwrap();

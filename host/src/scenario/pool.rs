@@ -321,6 +321,20 @@ impl ScenarioFile {
     /// only (a torn last record is [`FormatError::TornRecord`]) and the declared count.
     pub fn open(path: &Path) -> Result<Self, FormatError> {
         let file = File::open(path).map_err(io(path))?;
+        // A scenario file is memory-mapped: say what is wrong with anything else by name, not
+        // with mmap's "No such device".
+        let meta = file.metadata().map_err(io(path))?;
+        if !meta.is_file() {
+            let what = if meta.is_dir() {
+                "is a directory"
+            } else {
+                "is not a regular file (a device, FIFO or socket)"
+            };
+            return Err(FormatError::Io {
+                path: path.to_path_buf(),
+                error: std::io::Error::other(format!("{what}, not a scenario file")),
+            });
+        }
         // SAFETY: the map is read-only; veer's files are replaced by rename, never rewritten in
         // place while read, except by a resuming `pool build`, which only appends or cuts a torn
         // tail beyond the whole records this map covers.
