@@ -37,9 +37,7 @@ pub const SLOT_LEN: usize = 6;
 pub const MAX_LEN: usize = 3 + SLOT_LEN * SLOTS;
 /// Every feature lies in [−FEATURE_BOUND, FEATURE_BOUND].
 pub const FEATURE_BOUND: f32 = 10.0;
-/// Largest accepted magnitude of an input coordinate or velocity (SI units). Beyond it, squares
-/// in the CPA would leave f32's range.
-pub const MAX_INPUT: f32 = 1e15;
+pub use crate::limits::MAX_INPUT;
 /// Distance of the empty-slot encoding, in units of d_s.
 pub const EMPTY_DISTANCE: f32 = 5.0;
 /// The empty-slot encoding (d/d_s, U_obst/u_s, θ/π, θ_obst/π, DCPA/d_s, TCPA/t_s).
@@ -197,29 +195,12 @@ fn angle(a: f32) -> f32 {
     }
 }
 
-fn bounded(x: f32, what: &'static str) -> Result<f32, Error> {
-    if finite(x, what)?.abs() > MAX_INPUT {
-        return Err(Error::OutOfRange(what));
-    }
-    Ok(x)
-}
-
 fn check_state(s: &State) -> Result<(), Error> {
-    let s = s.validated()?;
-    bounded(s.pose.x, "state x")?;
-    bounded(s.pose.y, "state y")?;
-    bounded(s.twist.u, "state u")?;
-    bounded(s.twist.v, "state v")?;
-    bounded(s.twist.r, "state r")?;
-    Ok(())
+    s.bounded().map(|_| ())
 }
 
 fn check_obstacle(o: &Obstacle) -> Result<(), Error> {
-    let o = o.validated()?;
-    bounded(o.x, "obstacle x")?;
-    bounded(o.y, "obstacle y")?;
-    bounded(o.speed, "obstacle speed")?;
-    Ok(())
+    o.bounded().map(|_| ())
 }
 
 fn check_preset(p: &Preset) -> Result<(), Error> {

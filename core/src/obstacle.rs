@@ -39,6 +39,22 @@ impl Obstacle {
         Ok(self)
     }
 
+    /// [`Obstacle::validated`], and |x|, |y|, speed ≤ [`MAX_INPUT`](crate::limits::MAX_INPUT)
+    /// ([`Error::OutOfRange`] naming the first beyond).
+    pub fn bounded(self) -> Result<Self, Error> {
+        let o = self.validated()?;
+        for (x, what) in [
+            (o.x, "obstacle x"),
+            (o.y, "obstacle y"),
+            (o.speed, "obstacle speed"),
+        ] {
+            if x.abs() > crate::limits::MAX_INPUT {
+                return Err(Error::OutOfRange(what));
+            }
+        }
+        Ok(o)
+    }
+
     /// Earth-frame velocity (ẋ, ẏ).
     #[inline]
     pub fn velocity(&self) -> (f32, f32) {

@@ -20,16 +20,18 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// A scenario. Errors: a non-finite value, a negative obstacle speed, no obstacle, or more
-    /// than [`MAX_OBSTACLES`].
+    /// A scenario. Errors: a non-finite value, a position, velocity or yaw rate beyond
+    /// [`MAX_INPUT`](crate::observation::MAX_INPUT) (which the observation refuses), a negative
+    /// obstacle speed, no obstacle, or more than [`MAX_OBSTACLES`].
     pub fn new(agent: State, obstacles: &[Obstacle]) -> Result<Self, Error> {
-        let agent = agent.validated()?;
+        // Bounded, not only finite: a scenario must be one the observation accepts.
+        let agent = agent.bounded()?;
         if obstacles.is_empty() {
             return Err(Error::NoObstacles);
         }
         let mut held = Vec::new();
         for o in obstacles {
-            held.push(o.validated()?)
+            held.push(o.bounded()?)
                 .map_err(|_| Error::TooManyObstacles {
                     given: obstacles.len(),
                 })?;
@@ -69,6 +71,15 @@ mod tests {
             ..a
         };
         assert!(matches!(Scenario::new(nan, &[o]), Err(Error::NonFinite(_))));
+        // Beyond the observation's bound: refused here already (issue 13: imported, then
+        // refused by eval).
+        let far = Obstacle { x: 1e30, ..o };
+        assert_eq!(
+            Scenario::new(a, &[far]),
+            Err(Error::OutOfRange("obstacle x"))
+        );
+        let spin = State::new(0.0, 0.0, 0.0, 1.0, 0.0, 1e30);
+        assert_eq!(Scenario::new(spin, &[o]), Err(Error::OutOfRange("state r")));
         let back = Obstacle { speed: -1.0, ..o };
         assert!(matches!(
             Scenario::new(a, &[back]),

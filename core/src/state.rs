@@ -88,6 +88,25 @@ impl State {
         Ok(self)
     }
 
+    /// [`State::validated`], and |x|, |y|, |u|, |v|, |r| ≤ [`MAX_INPUT`](crate::limits::MAX_INPUT)
+    /// ([`Error::OutOfRange`] naming the first beyond): what the observation accepts, and so
+    /// what a scenario may hold.
+    pub fn bounded(self) -> Result<Self, Error> {
+        let s = self.validated()?;
+        for (x, what) in [
+            (s.pose.x, "state x"),
+            (s.pose.y, "state y"),
+            (s.twist.u, "state u"),
+            (s.twist.v, "state v"),
+            (s.twist.r, "state r"),
+        ] {
+            if x.abs() > crate::limits::MAX_INPUT {
+                return Err(Error::OutOfRange(what));
+            }
+        }
+        Ok(s)
+    }
+
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         self.validated().is_ok()

@@ -109,3 +109,49 @@ fn utf8_errors_name_the_line_and_a_bom_is_skipped() {
     let bom = format!("\u{FEFF}{GOOD}\r\n{GOOD}\r\n");
     assert_eq!(import(bom.as_bytes()).unwrap().records.len(), 2);
 }
+
+/// Issue 13, defect 5: what a reader would refuse is neither imported nor written.
+#[test]
+fn writers_refuse_what_readers_refuse() {
+    // Import: an obstacle at x = 1e30 or an agent turning at 1e30 rad/s (the observation's
+    // bound is 1e15).
+    for (from, to) in [(r#""x":15"#, r#""x":1e30"#), (r#""r":0}"#, r#""r":1e30}"#)] {
+        let e = import_text(&GOOD.replace(from, to))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":1:") && e.contains("out of range"), "{e}");
+    }
+    // Writing: a record with u0 = NaN is refused and nothing is written.
+    let dir = tempfile::tempdir().unwrap();
+    let good = import_text(GOOD).unwrap().records[0];
+    let bad = veer_host::scenario::format::Record {
+        u0: f32::NAN,
+        ..good
+    };
+    let header = veer_host::scenario::validation::header(
+        ModelKind::PointMass,
+        RiskProfile::Authors,
+        Grid::default(),
+        1,
+        2,
+    );
+    let out = dir.path().join("v.val");
+    let e =
+        veer_host::scenario::pool::write_scenario_file(&out, &header, &[good, bad]).unwrap_err();
+    assert!(
+        e.to_string().starts_with("record 1: state u is not finite"),
+        "{e}"
+    );
+    assert!(!out.exists());
+    // Export: a file edited to hold u0 = NaN (records carry no checksum) is not exported as
+    // `"u":null`.
+    veer_host::scenario::pool::write_scenario_file(&out, &header, &[good, good]).unwrap();
+    let mut bytes = std::fs::read(&out).unwrap();
+    let at = veer_host::scenario::format::HEADER_LEN + veer_host::scenario::format::RECORD_LEN;
+    bytes[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&out, &bytes).unwrap();
+    let js = dir.path().join("v.jsonl");
+    let e = jsonl::export(&ScenarioFile::open(&out).unwrap(), &js).unwrap_err();
+    assert!(e.to_string().contains("record 1"), "{e}");
+    assert!(!js.exists());
+}

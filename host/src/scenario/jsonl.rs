@@ -147,7 +147,14 @@ pub fn export_records(file: &ScenarioFile, indices: &[u64], out: &Path) -> Resul
     let mut first_err = None;
     write_atomically(out, |w| {
         for &i in indices {
-            match file.record(i) {
+            // Only valid scenarios are written (a record with u = NaN would become `null`).
+            let checked = file.record(i).and_then(|r| {
+                r.scenario().map(|_| r).map_err(|e| FormatError::BadRecord {
+                    index: i,
+                    reason: e.to_string(),
+                })
+            });
+            match checked {
                 Ok(r) => {
                     let line = JsonScenario::from_record(h.model, h.cells(), &r);
                     serde_json::to_writer(&mut *w, &line).map_err(std::io::Error::other)?;

@@ -471,6 +471,15 @@ pub fn write_scenario_file(
     records: &[Record],
 ) -> Result<(), FormatError> {
     header.check()?;
+    // What the readers refuse is never written: each record by the reader's own checks.
+    for (i, r) in records.iter().enumerate() {
+        let index = i as u64;
+        Record::from_bytes(&r.to_bytes(), index, header.cells())?;
+        r.scenario().map_err(|e| FormatError::BadRecord {
+            index,
+            reason: e.to_string(),
+        })?;
+    }
     write_atomically(path, |w| {
         w.write_all(&header.to_bytes())?;
         for r in records {
