@@ -185,6 +185,32 @@ fn corrupt_checkpoints_are_typed_errors() {
     ));
     assert!(Td3::from_checkpoint(&[]).is_err());
 
+    // Counters that training cannot make (found by fuzzing: updates = 2⁶⁴ − 1 overflowed the
+    // next update), with a valid checksum: refused.
+    let pattern: Vec<u8> = [agent.steps(), agent.updates()]
+        .iter()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let at = good
+        .windows(16)
+        .position(|w| w == &pattern[..])
+        .expect("the counters")
+        + 8;
+    for (updates, what) in [
+        (u64::MAX, "step counters"),
+        (agent.updates() + 1, "optimizer step counts"),
+    ] {
+        let mut bad = good.clone();
+        bad[at..at + 8].copy_from_slice(&updates.to_le_bytes());
+        let n = bad.len();
+        let crc = crc32fast::hash(&bad[..n - 4]);
+        bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        assert!(
+            matches!(Td3::from_checkpoint(&bad), Err(Td3Error::Corrupt(w)) if w == what),
+            "{what}"
+        );
+    }
+
     // A well-formed checksum over nonsense contents: typed errors too (random bodies).
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for _ in 0..200 {

@@ -317,6 +317,16 @@ impl Td3 {
         if !s.b.is_empty() {
             return Err(Td3Error::Corrupt("trailing bytes"));
         }
+        // The counters as training makes them (found by fuzzing: a crafted `updates` of 2⁶⁴ − 1
+        // overflowed the next update): each bounded far beyond any run, one critic Adam step
+        // per update, one actor step per `policy_delay` updates.
+        const MAX_COUNT: u64 = 1 << 48;
+        if steps > MAX_COUNT || updates > MAX_COUNT {
+            return Err(Td3Error::Corrupt("step counters"));
+        }
+        if critic_opt.t != updates || actor_opt.t != updates / hp.policy_delay {
+            return Err(Td3Error::Corrupt("optimizer step counts"));
+        }
         Ok(Td3 {
             obs_dim,
             isa: Isa::detect(),
