@@ -4,8 +4,6 @@
 use libfuzzer_sys::fuzz_target;
 use veer_core::dynamics::{Bicycle, Dynamics, Kvlcc2, PointMass};
 use veer_core::observation::{Observation, FEATURE_BOUND};
-use veer_core::obstacle::Obstacle;
-use veer_core::state::State;
 
 #[path = "common.rs"]
 mod common;
@@ -17,16 +15,8 @@ fuzz_target!(|data: &[u8]| {
         1 => *Bicycle::default().preset(),
         _ => *Kvlcc2::default().preset(),
     };
-    let agent = State::new(b.f32(), b.f32(), b.f32(), b.f32(), b.f32(), b.f32());
-    let n = usize::from(b.u8() % 6);
-    let obstacles: Vec<Obstacle> = (0..n)
-        .map(|_| Obstacle {
-            x: b.f32(),
-            y: b.f32(),
-            psi: b.f32(),
-            speed: b.f32(),
-        })
-        .collect();
+    let agent = b.state();
+    let obstacles = b.obstacles(5);
     if let Ok(o) = Observation::build(&preset, &agent, &obstacles) {
         assert!(o
             .as_slice()

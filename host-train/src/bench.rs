@@ -11,6 +11,7 @@ use std::hint::black_box;
 use std::time::Instant;
 use veer_core::dynamics::PointMass;
 use veer_core::episode::Episode;
+use veer_core::observation::Observation;
 use veer_core::obstacle::Obstacle;
 use veer_core::scenario::Scenario;
 use veer_core::state::{Action, State};
@@ -195,6 +196,24 @@ pub fn scenarios() -> Result<Vec<Scenario>, Td3Error> {
     ])
 }
 
+/// One control step of the bench's environment: (observation, reward, done, terminal). A
+/// diverged plant ends the episode as a collision would (`obs` is the last observation).
+fn step(
+    episode: &mut Episode<PointMass>,
+    obs: Observation,
+    action: Action,
+) -> (Observation, f32, bool, bool) {
+    match episode.step(action) {
+        Ok(tr) => (
+            tr.observation,
+            tr.reward,
+            tr.outcome.is_some(),
+            tr.outcome.is_some_and(|o| o.is_terminal()),
+        ),
+        Err(_) => (obs, -1.0, true, true),
+    }
+}
+
 /// Runs the training loop for `hp.warmup_steps` untimed warm-up steps, then `steps` timed
 /// steps with `hp.updates_per_step` updates each, the update on `threads` threads
 /// ([`Td3::set_threads`]), and reports the throughput.
@@ -227,16 +246,7 @@ pub fn bench_steps_per_second(
         }
         let a = agent.explore(obs.as_slice());
         let action = Action::new(a[0], a[1]).map_err(Td3Error::Core)?;
-        let (next, reward, done, terminal) = match episode.step(action) {
-            Ok(tr) => (
-                tr.observation,
-                tr.reward,
-                tr.outcome.is_some(),
-                tr.outcome.is_some_and(|o| o.is_terminal()),
-            ),
-            // A diverged plant ends the episode as a collision would.
-            Err(_) => (obs, -1.0, true, true),
-        };
+        let (next, reward, done, terminal) = step(&mut episode, obs, action);
         agent.store(obs.as_slice(), a, reward, next.as_slice(), terminal);
         obs = next;
         if agent.warmed_up() {
@@ -306,15 +316,7 @@ pub fn serve_env(
                 input.read_exact(&mut a)?;
                 let f = |i: usize| f32::from_le_bytes([a[i], a[i + 1], a[i + 2], a[i + 3]]);
                 let action = Action::new(f(0), f(4)).map_err(Td3Error::Core)?;
-                let (next, reward, done, terminal) = match episode.step(action) {
-                    Ok(tr) => (
-                        tr.observation,
-                        tr.reward,
-                        tr.outcome.is_some(),
-                        tr.outcome.is_some_and(|o| o.is_terminal()),
-                    ),
-                    Err(_) => (obs, -1.0, true, true),
-                };
+                let (next, reward, done, terminal) = step(&mut episode, obs, action);
                 obs = next;
                 reply.extend(obs.as_slice().iter().flat_map(|x| x.to_le_bytes()));
                 reply.extend(reward.to_le_bytes());
