@@ -214,6 +214,20 @@ fn step(
     }
 }
 
+/// The CPU's model name (`/proc/cpuinfo`), printed next to every figure: figures carry across
+/// machines only as ratios measured on one.
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, m)| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
 /// Runs the training loop for `hp.warmup_steps` untimed warm-up steps, then `steps` timed
 /// steps with `hp.updates_per_step` updates each, the update on `threads` threads
 /// ([`Td3::set_threads`]), and reports the throughput.

@@ -13,6 +13,7 @@
 //! - [`gof`]: Pearson's chi-square test (the sampler's goodness of fit).
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
+//! - [`study`]: a grid of runs as one file, run locally or as a Slurm job array, and its report.
 
 // `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection, and MXCSR for
 // flushing subnormals); one SAFETY comment per block.
@@ -23,5 +24,6 @@ pub mod bench;
 pub mod export;
 pub mod gof;
 pub mod quantize;
+pub mod study;
 pub mod td3;
 pub mod train;

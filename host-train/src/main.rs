@@ -28,7 +28,7 @@ use veer_train::export::onnx;
 use veer_train::export::NO_ONNX;
 use veer_train::export::{actor_bytes, any_actor, read_actor};
 use veer_train::gof::SamplerFit;
-use veer_train::train::{train_on, EnvKind, TrainConfig};
+use veer_train::train::{train_on, EnvKind, Show, TrainConfig};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -71,6 +71,9 @@ enum Command {
     /// `veer_train::bench::serve_env`), for the side-by-side benchmark with Python learners
     /// (bench/peers/run).
     EnvServer,
+    /// A grid of training runs as one TOML file: plan, run here or as a Slurm job array, report.
+    #[command(subcommand)]
+    Study(veer_train::study::cli::StudyCmd),
 }
 
 /// `--profile`, flattened into every command that builds or reads scenarios.
@@ -468,6 +471,14 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         // The reader of our output went away (`| head`): nothing more is wanted.
         Err(e) if veer_host::output::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
+        // A study task stopped by a signal, its checkpoint written: the batch script requeues it.
+        Err(e)
+            if e.downcast_ref::<veer_train::study::cli::Interrupted>()
+                .is_some() =>
+        {
+            eprintln!("{e}");
+            ExitCode::from(veer_train::study::cli::Interrupted::EXIT)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -494,6 +505,7 @@ fn run(cli: Cli) -> Result<()> {
             std::io::BufWriter::new(std::io::stdout().lock()),
         )?),
         Command::Curves(a) => curves_cmd(a),
+        Command::Study(c) => veer_train::study::cli::run(c),
     }
 }
 
@@ -815,22 +827,7 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
                 .with_context(|| format!("reading {}", path.display()))?,
         )?
     } else {
-        let model = a.model.context("--model is required (or --config)")?;
-        TrainConfig {
-            model,
-            profile: RiskProfile::default(),
-            env: EnvKind::Scenarios,
-            cr_dist: "mu1-s0.2".into(),
-            obstacles: "1/2/4".into(),
-            pool: None,
-            validation: PathBuf::new(),
-            steps: 0,
-            seed: 0,
-            validate_every: 20_000,
-            checkpoint_every: 50_000,
-            qat_from: None,
-            td3: Default::default(),
-        }
+        TrainConfig::new(a.model.context("--model is required (or --config)")?)
     };
     if let Some(v) = a.model {
         cfg.model = v;
@@ -881,7 +878,14 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         flag.store(true, std::sync::atomic::Ordering::SeqCst);
     })
     .context("installing the Ctrl-C handler")?;
-    let r = train_on(&cfg, &dir, resume, &stop, !a.quiet, a.threads)?;
+    let r = train_on(
+        &cfg,
+        &dir,
+        resume,
+        &stop,
+        if a.quiet { Show::Quiet } else { Show::Bar },
+        a.threads,
+    )?;
     match &r.last {
         Some(m) => outln!(
             "{} steps, {} episodes, {:.0} steps/s; last validation success {:.4} (N=1 {:.3}, N=2 {:.3}, N=3 {:.3})",
@@ -1045,15 +1049,7 @@ fn convert_cmd(a: ConvertArgs) -> Result<()> {
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
     // Figures carry across machines only as ratios: name the machine next to them.
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, m)| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpu = veer_train::bench::cpu_model();
     let load = || {
         std::fs::read_to_string("/proc/loadavg")
             .ok()

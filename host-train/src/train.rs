@@ -92,6 +92,40 @@ fn paper_text() -> RiskProfile {
     RiskProfile::PaperText
 }
 
+impl TrainConfig {
+    /// The defaults of `veer-train train` for `model`: the paper's method (mu1-s0.2, 1/2/4),
+    /// validation every 2·10⁴ steps (SPEC §8), a checkpoint every 5·10⁴; no pool, no validation
+    /// set and no step budget yet (the caller must set them).
+    pub fn new(model: ModelKind) -> Self {
+        TrainConfig {
+            model,
+            profile: RiskProfile::default(),
+            env: EnvKind::Scenarios,
+            cr_dist: "mu1-s0.2".into(),
+            obstacles: "1/2/4".into(),
+            pool: None,
+            validation: PathBuf::new(),
+            steps: 0,
+            seed: 0,
+            validate_every: 20_000,
+            checkpoint_every: 50_000,
+            qat_from: None,
+            td3: Hyperparameters::default(),
+        }
+    }
+}
+
+/// How a training run shows its progress.
+#[derive(Debug, Clone, Copy)]
+pub enum Show<'a> {
+    /// A progress bar on stderr.
+    Bar,
+    /// Nothing.
+    Quiet,
+    /// The step count, stored every 1000 steps (a study's progress view over many runs).
+    Steps(&'a std::sync::atomic::AtomicU64),
+}
+
 /// One line of `metrics.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MetricsRow {
@@ -421,14 +455,14 @@ pub struct TrainReport {
 }
 
 /// Trains per `cfg` in `dir`; with `resume`, continues from `dir/checkpoint.bin`. Stops at an
-/// episode boundary with a checkpoint when `stop` becomes true. `progress` shows a bar. The
-/// updates run on one thread; [`train_on`] chooses.
+/// episode boundary with a checkpoint when `stop` becomes true. The updates run on one thread;
+/// [`train_on`] chooses.
 pub fn train(
     cfg: &TrainConfig,
     dir: &Path,
     resume: bool,
     stop: &AtomicBool,
-    progress: bool,
+    progress: Show<'_>,
 ) -> Result<TrainReport> {
     train_on(cfg, dir, resume, stop, progress, 1)
 }
@@ -440,7 +474,7 @@ pub fn train_on(
     dir: &Path,
     resume: bool,
     stop: &AtomicBool,
-    progress: bool,
+    progress: Show<'_>,
     threads: usize,
 ) -> Result<TrainReport> {
     ensure!(
@@ -459,7 +493,7 @@ fn run<D: Dynamics + Clone + Sync>(
     dir: &Path,
     resume: bool,
     stop: &AtomicBool,
-    show: bool,
+    show: Show<'_>,
     threads: usize,
 ) -> Result<TrainReport> {
     let config_path = dir.join("config.toml");
@@ -579,7 +613,7 @@ fn run<D: Dynamics + Clone + Sync>(
     veer_host::output::create_dir(dir)?;
     write_file(&config_path, config_text.as_bytes())?;
 
-    let bar = if show {
+    let bar = if matches!(show, Show::Bar) {
         let b = indicatif::ProgressBar::new(cfg.steps);
         b.set_style(
             indicatif::ProgressStyle::with_template(
@@ -619,6 +653,9 @@ fn run<D: Dynamics + Clone + Sync>(
             p.step += 1;
             if p.step % 1000 == 0 {
                 bar.set_position(p.step);
+                if let Show::Steps(count) = show {
+                    count.store(p.step, Ordering::Relaxed);
+                }
             }
             if p.step % cfg.validate_every == 0 {
                 let row = validate(&model, &td3, &validation, cells, &p)?;

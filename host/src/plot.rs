@@ -209,7 +209,7 @@ pub fn learning_curves(path: &Path, runs: &[Curve]) -> Result<(), PlotError> {
             .axis_desc_style((FONT, 16))
             .draw()?;
         for (i, (label, rows)) in runs.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+            let color = series_color(i);
             chart
                 .draw_series(LineSeries::new(
                     rows.iter().map(|&(s, v)| (s as f64, v)),
@@ -369,7 +369,7 @@ pub fn success_lines(
             .axis_desc_style((FONT, 16))
             .draw()?;
         for (i, (label, rows)) in series.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+            let color = series_color(i);
             chart
                 .draw_series(LineSeries::new(rows.iter().copied(), color.stroke_width(2)))?
                 .label(label.as_str())
@@ -387,4 +387,167 @@ pub fn success_lines(
             .draw()?;
         Ok(())
     })
+}
+
+/// Colour of series `i`: the [`PALETTE`], then hues spread by the golden angle.
+fn series_color(i: usize) -> RGBColor {
+    match PALETTE.get(i) {
+        Some(&c) => c,
+        None => {
+            let hue = (i as f64 * 0.618_034).fract();
+            let (r, g, b) = HSLColor(hue, 0.65, 0.42).rgb();
+            RGBColor(r, g, b)
+        }
+    }
+}
+
+/// One configuration's learning curve over seeds: (step, mean, low, high) of the validation
+/// success.
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Legend label.
+    pub label: String,
+    /// (step, mean, band low, band high), by step.
+    pub points: Vec<(u64, f64, f64, f64)>,
+}
+
+/// Learning curves with a shaded band each (the mean over seeds and its interval).
+pub fn learning_bands(path: &Path, title: &str, bands: &[Band]) -> Result<(), PlotError> {
+    let x_max = bands
+        .iter()
+        .flat_map(|b| b.points.iter().map(|p| p.0))
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    render_png(path, (1100, 700), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 22))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("success ratio (validation set)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        for (i, b) in bands.iter().enumerate() {
+            let color = series_color(i);
+            let mut outline: Vec<(f64, f64)> = b.points.iter().map(|p| (p.0 as f64, p.3)).collect();
+            outline.extend(b.points.iter().rev().map(|p| (p.0 as f64, p.2)));
+            chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18))))?;
+            chart
+                .draw_series(LineSeries::new(
+                    b.points.iter().map(|p| (p.0 as f64, p.1)),
+                    color.stroke_width(2),
+                ))?
+                .label(b.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font((FONT, 12))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// Boxplots, one box per group (label, values): the box spans the quartiles, the bar is the
+/// median, whiskers reach the extreme values, and every value is a dot.
+#[derive(Debug, Clone)]
+pub struct Boxes {
+    /// Title.
+    pub title: String,
+    /// y-axis label (values in [0, 1]).
+    pub y_label: String,
+    /// The groups.
+    pub groups: Vec<(String, Vec<f64>)>,
+}
+
+/// The `q`-quantile of sorted `v` (linear interpolation, as numpy's default).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let pos = q * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+}
+
+/// Draws [`Boxes`] into a PNG.
+pub fn boxplots(path: &Path, b: &Boxes) -> Result<(), PlotError> {
+    let n = b.groups.len().max(1);
+    render_png(path, ((120 + 110 * n as u32).max(600), 560), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(&b.title, (FONT, 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.0)?;
+        chart
+            .configure_mesh()
+            .y_desc(b.y_label.as_str())
+            .x_labels(n)
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    b.groups
+                        .get(i as usize)
+                        .map(|g| g.0.clone())
+                        .unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .x_label_style((FONT, 12))
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 16))
+            .disable_x_mesh()
+            .draw()?;
+        for (i, (_, values)) in b.groups.iter().enumerate() {
+            let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+            if v.is_empty() {
+                continue;
+            }
+            v.sort_by(f64::total_cmp);
+            let x = i as f64;
+            let color = series_color(i);
+            let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
+            let (lo, hi) = (v[0], v[v.len() - 1]);
+            chart.draw_series([
+                PathElement::new(vec![(x, lo), (x, q1)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(x, q3), (x, hi)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(x - 0.15, lo), (x + 0.15, lo)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(x - 0.15, hi), (x + 0.15, hi)], BLACK.stroke_width(1)),
+            ])?;
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x - 0.3, q1), (x + 0.3, q3)],
+                color.mix(0.45).filled(),
+            )))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(x - 0.3, med), (x + 0.3, med)],
+                BLACK.stroke_width(2),
+            )))?;
+            chart.draw_series(v.iter().map(|&y| Circle::new((x, y), 3, color.filled())))?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod quantile_tests {
+    #[test]
+    fn quantiles_interpolate_like_numpy() {
+        // numpy.quantile([1, 2, 3, 4], [0.25, 0.5, 0.75]) = [1.75, 2.5, 3.25].
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(super::quantile(&v, 0.25), 1.75);
+        assert_eq!(super::quantile(&v, 0.5), 2.5);
+        assert_eq!(super::quantile(&v, 0.75), 3.25);
+        assert_eq!(super::quantile(&[0.3], 0.5), 0.3);
+    }
 }

@@ -1,0 +1,441 @@
+//! `study report`: every finished run's `done.json` and `metrics.csv` gathered into `report/`.
+//!
+//! - `runs.csv`: one row per run of the grid (its axis values, state, final scores);
+//! - `configs.csv`, `configs.md`: one row per configuration (the axes but `seed`): final
+//!   success mean ± 95 % confidence interval over the seeds, overall and per N_obst;
+//! - `by-<axis>.csv`, `by-<axis>.md`: the same grouped by one axis, over all the others;
+//! - `learning-curves.png`: validation success against steps per configuration, the mean over
+//!   seeds with a band of ± the 95 % interval (the paper's training plot);
+//! - `final-success.png`: a boxplot of the final success per configuration (the paper's bin
+//!   figure);
+//! - `noise-<model>.png` for each noise evaluation: mean success against σ per configuration;
+//! - `README.md`: what is there and which runs are missing.
+//!
+//! The interval is Student's t: mean ± t₀.₉₇₅,ₙ₋₁ · s/√n (s the sample standard deviation), left
+//! out for a single seed. A partly finished study gives a partial report that names the runs it
+//! lacks.
+
+use super::{read_outcome, Outcome, Run, RunState, Study};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use veer_host::plot::{self, Band, Boxes};
+
+/// A mean over seeds (or runs) with its 95 % confidence half-width (NaN below two values).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanCi {
+    /// Values averaged.
+    pub n: usize,
+    /// Their mean (NaN for none).
+    pub mean: f64,
+    /// Half-width of the 95 % interval, Student's t (NaN for fewer than two values).
+    pub ci95: f64,
+}
+
+impl MeanCi {
+    /// Of `values` (NaNs, e.g. an empty N_obst, left out).
+    pub fn of(values: &[f64]) -> MeanCi {
+        use statrs::distribution::{ContinuousCDF, StudentsT};
+        let v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
+        let n = v.len();
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let ci95 = if n < 2 {
+            f64::NAN
+        } else {
+            let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+                .map(|d| d.inverse_cdf(0.975))
+                .unwrap_or(f64::NAN);
+            t * (var / n as f64).sqrt()
+        };
+        MeanCi { n, mean, ci95 }
+    }
+
+    fn text(&self) -> String {
+        match (self.mean.is_nan(), self.ci95.is_nan()) {
+            (true, _) => "–".into(),
+            (false, true) => format!("{:.3}", self.mean),
+            (false, false) => format!("{:.3} ± {:.3}", self.mean, self.ci95),
+        }
+    }
+
+    fn csv(&self) -> String {
+        let f = |x: f64| {
+            if x.is_nan() {
+                String::new()
+            } else {
+                format!("{x:.6}")
+            }
+        };
+        format!("{},{}", f(self.mean), f(self.ci95))
+    }
+}
+
+/// One row of a grouped table: a group's label and its statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The group's values on the axes that define it.
+    pub labels: Vec<String>,
+    /// Final success ratio over the group's finished runs.
+    pub success: MeanCi,
+    /// The same per N_obst = 1, 2, 3.
+    pub success_n: [MeanCi; 3],
+}
+
+/// What [`write`] produced.
+#[derive(Debug, Clone)]
+pub struct Written {
+    /// Runs finished (with `done.json`).
+    pub done: usize,
+    /// Ids of the runs not finished.
+    pub missing: Vec<String>,
+    /// One row per configuration.
+    pub configs: Vec<Row>,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+fn group<'a>(
+    done: &'a [(&'a Run, Outcome)],
+    key: impl Fn(&Run) -> Vec<String>,
+) -> Vec<(Vec<String>, Vec<&'a Outcome>)> {
+    let mut groups: Vec<(Vec<String>, Vec<&Outcome>)> = Vec::new();
+    for (run, o) in done {
+        let k = key(run);
+        match groups.iter_mut().find(|(g, _)| *g == k) {
+            Some((_, v)) => v.push(o),
+            None => groups.push((k, vec![o])),
+        }
+    }
+    groups
+}
+
+fn row(labels: Vec<String>, outcomes: &[&Outcome]) -> Row {
+    let of = |f: &dyn Fn(&Outcome) -> f64| {
+        MeanCi::of(&outcomes.iter().map(|o| f(o)).collect::<Vec<_>>())
+    };
+    Row {
+        labels,
+        success: of(&|o| o.final_eval.success),
+        success_n: std::array::from_fn(|i| of(&|o| o.final_eval.success_n[i].unwrap_or(f64::NAN))),
+    }
+}
+
+fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Vec<PathBuf>> {
+    let mut csv = axes.join(",");
+    csv += ",runs,success,success_ci95,n1,n1_ci95,n2,n2_ci95,n3,n3_ci95\n";
+    let mut md = format!(
+        "| {} | runs | success | N_obst = 1 | N_obst = 2 | N_obst = 3 |\n|{}---:|---:|---:|---:|---:|\n",
+        axes.join(" | "),
+        "---|".repeat(axes.len())
+    );
+    for r in rows {
+        let quoted: Vec<String> = r.labels.iter().map(|l| csv_field(l)).collect();
+        writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            quoted.join(","),
+            r.success.n,
+            r.success.csv(),
+            r.success_n[0].csv(),
+            r.success_n[1].csv(),
+            r.success_n[2].csv()
+        )?;
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.labels.join(" | "),
+            r.success.n,
+            r.success.text(),
+            r.success_n[0].text(),
+            r.success_n[1].text(),
+            r.success_n[2].text()
+        )?;
+    }
+    let (c, m) = (
+        dir.join(format!("{stem}.csv")),
+        dir.join(format!("{stem}.md")),
+    );
+    put(&c, &csv)?;
+    put(&m, &md)?;
+    Ok(vec![c, m])
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn put(path: &Path, text: &str) -> Result<()> {
+    veer_host::output::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// A run's validation curve from its `metrics.csv`: (step, success).
+pub fn curve(dir: &Path) -> Result<Vec<(u64, f64)>> {
+    let path = dir.join("metrics.csv");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .skip(1)
+        .map(|(i, line)| {
+            let mut cols = line.split(',');
+            let step = cols.next().and_then(|c| c.parse().ok());
+            let success = cols.nth(1).and_then(|c| c.parse().ok());
+            step.zip(success).with_context(|| {
+                format!(
+                    "{}:{}: expected step,episodes,success,…",
+                    path.display(),
+                    i + 1
+                )
+            })
+        })
+        .collect()
+}
+
+/// Writes the report of `study` into `study.dir/report/`.
+pub fn write(study: &Study) -> Result<Written> {
+    let dir = study.dir.join("report");
+    veer_host::output::create_dir(&dir)?;
+    let seed_axis = study.axes.iter().position(|a| a == "seed");
+    let config_of = |r: &Run| -> Vec<String> {
+        r.labels
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != seed_axis)
+            .map(|(_, l)| l.clone())
+            .collect()
+    };
+    let config_axes: Vec<&str> = study
+        .axes
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != seed_axis)
+        .map(|(_, a)| a.as_str())
+        .collect();
+    let mut done = Vec::new();
+    let mut missing = Vec::new();
+    let mut runs_csv = format!(
+        "id,{}state,steps,success,n1,n2,n3\n",
+        study
+            .axes
+            .iter()
+            .map(|a| format!("{a},"))
+            .collect::<String>()
+    );
+    for run in &study.runs {
+        let state = study.state(run);
+        let outcome = (state == RunState::Done)
+            .then(|| read_outcome(&study.run_dir(run)))
+            .flatten();
+        let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
+        let labels: Vec<String> = run.labels.iter().map(|l| csv_field(l)).collect();
+        writeln!(
+            runs_csv,
+            "{},{},{},{},{},{},{},{}",
+            run.id,
+            labels.join(","),
+            state.word(),
+            run.config.steps,
+            f(outcome.as_ref().map(|o| o.final_eval.success)),
+            f(outcome.as_ref().and_then(|o| o.final_eval.success_n[0])),
+            f(outcome.as_ref().and_then(|o| o.final_eval.success_n[1])),
+            f(outcome.as_ref().and_then(|o| o.final_eval.success_n[2]))
+        )?;
+        match outcome {
+            Some(o) => done.push((run, o)),
+            None => missing.push(run.id.clone()),
+        }
+    }
+    let mut files = vec![dir.join("runs.csv")];
+    put(&files[0], &runs_csv)?;
+    let label_of = |labels: &[String]| -> String {
+        if labels.is_empty() {
+            study.name.clone()
+        } else {
+            labels.join(" ")
+        }
+    };
+
+    // Tables: per configuration, then per axis.
+    let configs: Vec<Row> = group(&done, config_of)
+        .into_iter()
+        .map(|(k, v)| row(k, &v))
+        .collect();
+    files.extend(table_files(&dir, "configs", &config_axes, &configs)?);
+    for (i, axis) in study.axes.iter().enumerate() {
+        if Some(i) == seed_axis {
+            continue;
+        }
+        let rows: Vec<Row> = group(&done, |r| vec![r.labels[i].clone()])
+            .into_iter()
+            .map(|(k, v)| row(k, &v))
+            .collect();
+        let stem = format!("by-{}", axis.replace('.', "-"));
+        files.extend(table_files(&dir, &stem, &[axis.as_str()], &rows)?);
+    }
+
+    // Figures.
+    let mut bands = Vec::new();
+    let mut boxes = Vec::new();
+    for (key, outcomes) in group(&done, config_of) {
+        let members: Vec<&Run> = done
+            .iter()
+            .filter(|(r, _)| config_of(r) == key)
+            .map(|(r, _)| *r)
+            .collect();
+        let curves = members
+            .iter()
+            .map(|r| curve(&study.run_dir(r)))
+            .collect::<Result<Vec<_>>>()?;
+        // Steps every seed validated at, in order (the seeds of one config share the schedule).
+        let steps: Vec<u64> = curves
+            .first()
+            .map(|c| {
+                c.iter()
+                    .map(|p| p.0)
+                    .filter(|s| curves.iter().all(|c| c.iter().any(|p| p.0 == *s)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let points = steps
+            .iter()
+            .map(|&s| {
+                let at: Vec<f64> = curves
+                    .iter()
+                    .filter_map(|c| c.iter().find(|p| p.0 == s).map(|p| p.1))
+                    .collect();
+                let m = MeanCi::of(&at);
+                let w = if m.ci95.is_nan() { 0.0 } else { m.ci95 };
+                (s, m.mean, (m.mean - w).max(0.0), (m.mean + w).min(1.0))
+            })
+            .collect();
+        bands.push(Band {
+            label: format!("{} (n={})", label_of(&key), outcomes.len()),
+            points,
+        });
+        boxes.push((
+            label_of(&key),
+            outcomes.iter().map(|o| o.final_eval.success).collect(),
+        ));
+    }
+    if !bands.is_empty() {
+        let p = dir.join("learning-curves.png");
+        plot::learning_bands(
+            &p,
+            &format!(
+                "{}: validation success, mean over seeds ± 95 % CI",
+                study.name
+            ),
+            &bands,
+        )?;
+        files.push(p);
+        let p = dir.join("final-success.png");
+        plot::boxplots(
+            &p,
+            &Boxes {
+                title: format!("{}: final validation success per configuration", study.name),
+                y_label: "success ratio (validation set)".into(),
+                groups: boxes,
+            },
+        )?;
+        files.push(p);
+    }
+    for n in &study.noise {
+        let mut series = Vec::new();
+        for (key, outcomes) in group(&done, config_of) {
+            let pts = n
+                .values
+                .iter()
+                .map(|&v| {
+                    let at: Vec<f64> = outcomes
+                        .iter()
+                        .filter_map(|o| {
+                            o.noise
+                                .iter()
+                                .find(|p| p.kind == n.kind.name() && p.value == v)
+                                .map(|p| p.score.success)
+                        })
+                        .collect();
+                    (f64::from(v), MeanCi::of(&at).mean)
+                })
+                .collect();
+            series.push((label_of(&key), pts));
+        }
+        if !series.is_empty() {
+            let p = dir.join(format!("noise-{}.png", n.kind.name()));
+            plot::success_lines(
+                &p,
+                &format!("{}: {} noise, mean over seeds", study.name, n.kind.name()),
+                "noise σ",
+                &series,
+            )?;
+            files.push(p);
+        }
+    }
+
+    // The index.
+    let mut md = format!(
+        "# Study {}\n\nStudy file `{}`; {} of {} runs finished.\n\n",
+        study.name,
+        study.file.display(),
+        done.len(),
+        study.runs.len()
+    );
+    if !missing.is_empty() {
+        writeln!(
+            md,
+            "Not finished ({}): {}\n",
+            missing.len(),
+            missing.join(", ")
+        )?;
+    }
+    md += "## Final validation success per configuration (mean ± 95 % CI over seeds)\n\n";
+    md += &std::fs::read_to_string(dir.join("configs.md"))?;
+    for f in &files {
+        if f.extension().is_some_and(|e| e == "png") {
+            let name = f.file_name().unwrap_or_default().to_string_lossy();
+            writeln!(md, "\n![{name}]({name})")?;
+        }
+    }
+    let index = dir.join("README.md");
+    put(&index, &md)?;
+    files.push(index);
+    Ok(Written {
+        done: done.len(),
+        missing,
+        configs,
+        files,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_interval_match_students_table() {
+        // t(0.975, 2) = 4.303 (any t table); s = 0.1 for 0.6, 0.7, 0.8.
+        let m = MeanCi::of(&[0.6, 0.7, 0.8]);
+        assert!((m.mean - 0.7).abs() < 1e-12);
+        assert!(
+            (m.ci95 - 4.302_653 * 0.1 / 3f64.sqrt()).abs() < 1e-5,
+            "{m:?}"
+        );
+        // t(0.975, 9) = 2.262.
+        let ten: Vec<f64> = (0..10).map(|i| f64::from(i) / 10.0).collect();
+        let m = MeanCi::of(&ten);
+        let s = (ten.iter().map(|x| (x - 0.45).powi(2)).sum::<f64>() / 9.0).sqrt();
+        assert!(
+            (m.ci95 - 2.262_157 * s / 10f64.sqrt()).abs() < 1e-5,
+            "{m:?}"
+        );
+        let one = MeanCi::of(&[0.5, f64::NAN]);
+        assert_eq!((one.n, one.mean), (1, 0.5));
+        assert!(one.ci95.is_nan());
+    }
+}

@@ -1,0 +1,264 @@
+//! `veer-train study` end to end on a small grid: runs two at a time give the bits of runs one
+//! by one, a stopped run resumes to the same bits, `plan` sees every state, `report` computes
+//! the seeds' means and intervals, and the Slurm script covers the unfinished runs.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use veer_core::preset::RiskProfile;
+use veer_core::risk::Grid;
+use veer_host::model::ModelKind;
+use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
+use veer_host::scenario::validation;
+use veer_train::study::local::{execute, run_all, Ended};
+use veer_train::study::{report, slurm, Outcome, RunState, Score, Study};
+use veer_train::train::Show;
+
+/// A pool, a validation set and a study file of 2 CR distributions × 2 seeds + one baseline run
+/// per seed, 1500 steps each.
+fn fixture(dir: &Path) -> PathBuf {
+    let pool = dir.join("pm.pool");
+    let mut opts = BuildOptions::new(ModelKind::PointMass, 6_000, 3);
+    opts.progress = false;
+    build_pool(&pool, &opts).unwrap();
+    let records = validation::from_pool(&ScenarioFile::open(&pool).unwrap(), 24, 4).unwrap();
+    validation::write(
+        &dir.join("pm.val"),
+        ModelKind::PointMass,
+        RiskProfile::default(),
+        Grid::default(),
+        4,
+        &records,
+    )
+    .unwrap();
+    let file = dir.join("study.toml");
+    std::fs::write(
+        &file,
+        r#"name = "t"
+dir = "out"
+[base]
+model = "point-mass"
+steps = 1500
+validate_every = 500
+checkpoint_every = 400
+[base.td3]
+warmup_steps = 300
+[axes]
+env = ["scenarios", "baseline"]
+cr_dist = ["uniform", "mu1-s0.2"]
+seed = [1, 2]
+[inputs.point-mass]
+validation = "pm.val"
+pool = "pm.pool"
+[[eval]]
+noise = "multiplicative"
+sigma = "0,0.2"
+"#,
+    )
+    .unwrap();
+    file
+}
+
+const FILES: [&str; 4] = ["checkpoint.bin", "actor.veer", "metrics.csv", "done.json"];
+
+/// The run's files, each as (name, CRC-32) so that a difference names the file.
+fn bytes(study: &Study, id: &str) -> Vec<(&'static str, u32)> {
+    let dir = study.run_dir(study.run(id).unwrap());
+    FILES
+        .iter()
+        .map(|f| {
+            let b = std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{id}/{f}: {e}"));
+            (*f, crc32fast::hash(&b))
+        })
+        .collect()
+}
+
+#[test]
+fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = fixture(tmp.path());
+    let parallel = Study::load(&file, None).unwrap();
+    assert_eq!(parallel.runs.len(), 2 * 2 + 2);
+    assert!(parallel
+        .runs
+        .iter()
+        .all(|r| parallel.state(r) == RunState::Missing));
+    let all: Vec<_> = parallel.runs.iter().collect();
+    let r = run_all(&parallel, &all, 2, &AtomicBool::new(false), false).unwrap();
+    assert_eq!(r.finished.len(), 6, "{r:?}");
+    assert!(r.failed.is_empty() && r.interrupted.is_empty());
+    assert!(parallel
+        .runs
+        .iter()
+        .all(|r| parallel.state(r) == RunState::Done));
+
+    // The same study one run at a time, in another directory; the first run stopped at its first
+    // episode boundary and resumed.
+    let seq = Study::load(&file, Some(&tmp.path().join("seq"))).unwrap();
+    let first = &seq.runs[0];
+    let stopped = execute(&seq, first, &AtomicBool::new(true), Show::Quiet, 1).unwrap();
+    assert_eq!(stopped, Ended::Interrupted);
+    assert!(matches!(seq.state(first), RunState::Partial { .. }));
+    for run in &seq.runs {
+        let e = execute(&seq, run, &AtomicBool::new(false), Show::Quiet, 1).unwrap();
+        assert_eq!(e, Ended::Finished);
+    }
+    for run in &seq.runs {
+        assert_eq!(
+            bytes(&seq, &run.id),
+            bytes(&parallel, &run.id),
+            "{}",
+            run.id
+        );
+    }
+
+    // done.json agrees with the run's own last validation (the same evaluator, no noise).
+    let dir = parallel.run_dir(&parallel.runs[0]);
+    let o: Outcome =
+        serde_json::from_slice(&std::fs::read(dir.join("done.json")).unwrap()).unwrap();
+    let last = report::curve(&dir).unwrap().last().copied().unwrap();
+    assert_eq!(last.0, 1500);
+    assert!(
+        (o.final_eval.success - last.1).abs() < 1e-6,
+        "{o:?} vs {last:?}"
+    );
+    assert_eq!(o.noise.len(), 2);
+    assert_eq!(
+        o.noise[0].score, o.final_eval,
+        "σ = 0 is the noiseless loop"
+    );
+
+    // Half done: a deleted done.json is "trained" (evaluation left), a deleted run "missing";
+    // finishing them rewrites the same bytes.
+    let (a, b) = (&seq.runs[1], &seq.runs[2]);
+    let before = bytes(&seq, &a.id);
+    std::fs::remove_file(seq.run_dir(a).join("done.json")).unwrap();
+    std::fs::remove_dir_all(seq.run_dir(b)).unwrap();
+    assert_eq!(seq.state(a), RunState::Trained);
+    assert_eq!(seq.state(b), RunState::Missing);
+    assert_eq!(seq.state(&seq.runs[3]), RunState::Done);
+    let w = report::write(&seq).unwrap();
+    assert_eq!(w.missing, vec![a.id.clone(), b.id.clone()]);
+    let rows = std::fs::read_to_string(seq.dir.join("report/runs.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + seq.runs.len(), "{rows}");
+    let r = run_all(
+        &seq,
+        &seq.runs.iter().collect::<Vec<_>>(),
+        2,
+        &AtomicBool::new(false),
+        false,
+    )
+    .unwrap();
+    assert_eq!(r.finished.len(), 2);
+    assert_eq!(bytes(&seq, &a.id), before);
+    assert_eq!(bytes(&seq, &b.id), bytes(&parallel, &b.id));
+
+    // A bigger budget makes done runs partial again (same ids), and they resume.
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replace("steps = 1500", "steps = 2000")).unwrap();
+    let longer = Study::load(&file, None).unwrap();
+    assert_eq!(
+        longer.runs.iter().map(|r| &r.id).collect::<Vec<_>>(),
+        parallel.runs.iter().map(|r| &r.id).collect::<Vec<_>>()
+    );
+    assert!(matches!(
+        longer.state(&longer.runs[0]),
+        RunState::Partial { validated: 1500 }
+    ));
+    let e = execute(
+        &longer,
+        &longer.runs[0],
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
+    assert_eq!(e, Ended::Finished);
+    assert_eq!(
+        report::curve(&longer.run_dir(&longer.runs[0]))
+            .unwrap()
+            .len(),
+        4
+    );
+
+    // The Slurm array covers exactly the unfinished runs, one id per task.
+    let o = slurm::Options {
+        cpus_per_task: 1,
+        array_max: Some(3),
+        veer_train: PathBuf::from("/opt/veer/veer-train"),
+        ..Default::default()
+    };
+    let s = slurm::write(&longer, &o).unwrap();
+    assert_eq!(s.tasks, longer.runs.len() - 1);
+    assert!(s.prepare.is_none(), "every input is there");
+    let script = std::fs::read_to_string(s.array.unwrap()).unwrap();
+    assert!(
+        script.contains(&format!("#SBATCH --array=0-{}%3\n", s.tasks - 1)),
+        "{script}"
+    );
+    assert!(script.contains("#SBATCH --requeue") && script.contains("scontrol requeue"));
+    let ids = longer.dir.join("slurm/array.ids");
+    for i in 0..s.tasks {
+        let run = slurm::task_run(&longer, Some(&ids), i).unwrap();
+        assert_ne!(longer.state(run), RunState::Done);
+    }
+    assert!(slurm::task_run(&longer, Some(&ids), s.tasks).is_err());
+}
+
+#[test]
+fn report_gives_the_seeds_mean_and_interval() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name = \"syn\"\n[base]\nmodel = \"point-mass\"\nsteps = 100\nvalidate_every = 50\n\
+         [axes]\ncr_dist = [\"uniform\", \"mu1-s0.2\"]\nseed = \"1..=3\"\n\
+         [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n",
+    )
+    .unwrap();
+    let study = Study::load(&file, None).unwrap();
+    // Synthetic results: uniform seeds 0.6, 0.7, 0.8; mu1-s0.2 seeds 0.9, 0.9 and one missing.
+    let finals = [Some(0.6), Some(0.7), Some(0.8), Some(0.9), Some(0.9), None];
+    for (run, fin) in study.runs.iter().zip(finals) {
+        let Some(s) = fin else { continue };
+        let dir = study.run_dir(run);
+        std::fs::create_dir_all(&dir).unwrap();
+        let o = Outcome {
+            id: run.id.clone(),
+            steps: 100,
+            final_eval: Score {
+                scenarios: 10,
+                success: s,
+                success_n: [Some(s), None, Some(1.0)],
+            },
+            noise: vec![],
+        };
+        std::fs::write(dir.join("done.json"), serde_json::to_vec(&o).unwrap()).unwrap();
+        let csv = format!("step,episodes,success,x\n50,1,{},0\n100,3,{s},0\n", s / 2.0);
+        std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+    }
+    let w = report::write(&study).unwrap();
+    assert_eq!(w.done, 5);
+    assert_eq!(w.missing, vec![study.runs[5].id.clone()]);
+    let (u, m) = (&w.configs[0], &w.configs[1]);
+    assert_eq!(u.labels, vec!["uniform"]);
+    assert!((u.success.mean - 0.7).abs() < 1e-12);
+    // mean ± t(0.975, 2)·s/√n with s = 0.1, t = 4.303 (a t table).
+    assert!((u.success.ci95 - 4.302_653 * 0.1 / 3f64.sqrt()).abs() < 1e-5);
+    assert!(u.success_n[1].mean.is_nan() && u.success_n[2].mean == 1.0);
+    assert_eq!((m.success.n, m.success.mean, m.success.ci95), (2, 0.9, 0.0));
+    let md = std::fs::read_to_string(study.dir.join("report/configs.md")).unwrap();
+    assert!(
+        md.contains("| uniform | 3 | 0.700 ± 0.248 | 0.700 ± 0.248 | – | 1.000 ± 0.000 |"),
+        "{md}"
+    );
+    for f in [
+        "learning-curves.png",
+        "final-success.png",
+        "by-cr_dist.csv",
+        "README.md",
+    ] {
+        assert!(study.dir.join("report").join(f).is_file(), "{f}");
+    }
+    let index = std::fs::read_to_string(study.dir.join("report/README.md")).unwrap();
+    assert!(index.contains("5 of 6 runs finished") && index.contains(&study.runs[5].id));
+}
