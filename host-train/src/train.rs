@@ -769,6 +769,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn loop_state_floats_read_back_to_the_same_bits() {
+        // Found by the Slurm smoke (ci/slurm/smoke): without serde_json's float_roundtrip,
+        // 0.36881559220389803 read back one ulp off and a resumed run's checkpoint differed.
+        let hard = [
+            0.368_815_592_203_898_03,
+            0.913_705_583_756_345_1,
+            0.123_393_316_195_372_76,
+        ];
+        let mut rng = veer_testkit::Lcg(7);
+        let mut values: Vec<f64> = hard.to_vec();
+        values.extend((0..2000).map(|_| (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64));
+        let p = Progress {
+            metrics: values
+                .iter()
+                .map(|&v| MetricsRow {
+                    step: 1,
+                    episodes: 1,
+                    success: v,
+                    success_n: [v; 3],
+                    success_cr: [v; 5],
+                    critic_loss: v,
+                    actor_loss: v,
+                })
+                .collect(),
+            ..Progress::default()
+        };
+        let back: Progress = serde_json::from_slice(&serde_json::to_vec(&p).unwrap()).unwrap();
+        for (a, b) in p.metrics.iter().zip(&back.metrics) {
+            assert_eq!(a.success.to_bits(), b.success.to_bits(), "{}", a.success);
+        }
+    }
+
+    #[test]
     fn loop_state_with_an_empty_cr_bin_survives_the_checkpoint() {
         let row = MetricsRow {
             step: 20_000,
