@@ -262,3 +262,42 @@ fn report_gives_the_seeds_mean_and_interval() {
     let index = std::fs::read_to_string(study.dir.join("report/README.md")).unwrap();
     assert!(index.contains("5 of 6 runs finished") && index.contains(&study.runs[5].id));
 }
+
+#[test]
+fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = fixture(tmp.path());
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replace("steps = 1500", "steps = 4000")).unwrap();
+    let exe = env!("CARGO_BIN_EXE_veer-train");
+    let study = Study::load(&file, None).unwrap();
+    let first = study.run_dir(&study.runs[0]).join("checkpoint.bin");
+    let mut child = std::process::Command::new(exe)
+        .args(["study", "run", file.to_str().unwrap(), "--jobs", "2", "--quiet"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // SIGKILL as soon as the first checkpoint is there: no chance to write anything more.
+    let t0 = std::time::Instant::now();
+    while !first.exists() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        study.runs.iter().any(|r| study.state(r) != RunState::Done),
+        "the kill came after the end"
+    );
+    let again = std::process::Command::new(exe)
+        .args(["study", "run", file.to_str().unwrap(), "--jobs", "2", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let unbroken = Study::load(&file, Some(&tmp.path().join("unbroken"))).unwrap();
+    let all: Vec<_> = unbroken.runs.iter().collect();
+    run_all(&unbroken, &all, 2, &AtomicBool::new(false), false).unwrap();
+    for run in &study.runs {
+        assert_eq!(study.state(run), RunState::Done);
+        assert_eq!(bytes(&study, &run.id), bytes(&unbroken, &run.id), "{}", run.id);
+    }
+}
