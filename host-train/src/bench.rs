@@ -74,6 +74,10 @@ pub fn update_macs(obs: usize, hp: &Hyperparameters) -> f64 {
 pub struct KernelRates {
     /// Register-only FMA burst.
     pub peak: f64,
+    /// The same burst on two threads at once, their sum: what two cores give together (two
+    /// vCPUs may share one physical core's FMA units). The ceiling of any two-thread speed-up
+    /// of FMA-bound work is this over [`Self::peak`].
+    pub peak_two_threads: f64,
     /// Forward H = relu(W X + b).
     pub forward: f64,
     /// Input gradient δ = (Wᵀ δ′) ⊙ [H > 0].
@@ -101,12 +105,45 @@ fn best_rate(macs: f64, mut f: impl FnMut()) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// [`best_rate`] with `f` on two threads at once (started together at a barrier), the sum of
+/// both threads' multiply-adds over the slower thread's time.
+fn best_rate_two_threads(macs: f64, f: impl Fn() + Sync) -> f64 {
+    let t0 = Instant::now();
+    let mut calls = 0u64;
+    while t0.elapsed().as_secs_f64() < 0.02 {
+        f();
+        calls += 1;
+    }
+    let barrier = std::sync::Barrier::new(2);
+    let timed = || {
+        barrier.wait();
+        let t = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        t.elapsed().as_secs_f64()
+    };
+    (0..7)
+        .map(|_| {
+            let (a, b) = std::thread::scope(|s| {
+                let other = s.spawn(timed);
+                let mine = timed();
+                (mine, other.join().unwrap_or(f64::INFINITY))
+            });
+            2.0 * macs * calls as f64 / a.max(b) / 1e9
+        })
+        .fold(0.0, f64::max)
+}
+
 /// [`KernelRates`] on AVX2+FMA, or `None` on a CPU without it.
 pub fn kernel_rates() -> Option<KernelRates> {
     let isa = Isa::Avx2Fma;
     kernels::fma_burst(1)?;
     let rounds = 100_000;
     let peak = best_rate((rounds * FMA_BURST_MACS) as f64, || {
+        black_box(kernels::fma_burst(black_box(rounds)));
+    });
+    let peak_two_threads = best_rate_two_threads((rounds * FMA_BURST_MACS) as f64, || {
         black_box(kernels::fma_burst(black_box(rounds)));
     });
     let (h, bsz) = (128, 32);
@@ -157,6 +194,7 @@ pub fn kernel_rates() -> Option<KernelRates> {
     };
     Some(KernelRates {
         peak,
+        peak_two_threads,
         forward: rate(&forward, bsz),
         input_grad: rate(&input_grad, bsz),
         weight_grad: rate(&weight_grad, h),

@@ -273,7 +273,14 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     let study = Study::load(&file, None).unwrap();
     let first = study.run_dir(&study.runs[0]).join("checkpoint.bin");
     let mut child = std::process::Command::new(exe)
-        .args(["study", "run", file.to_str().unwrap(), "--jobs", "2", "--quiet"])
+        .args([
+            "study",
+            "run",
+            file.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+        ])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -289,15 +296,68 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
         "the kill came after the end"
     );
     let again = std::process::Command::new(exe)
-        .args(["study", "run", file.to_str().unwrap(), "--jobs", "2", "--quiet"])
+        .args([
+            "study",
+            "run",
+            file.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+        ])
         .output()
         .unwrap();
-    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
     let unbroken = Study::load(&file, Some(&tmp.path().join("unbroken"))).unwrap();
     let all: Vec<_> = unbroken.runs.iter().collect();
     run_all(&unbroken, &all, 2, &AtomicBool::new(false), false).unwrap();
     for run in &study.runs {
         assert_eq!(study.state(run), RunState::Done);
-        assert_eq!(bytes(&study, &run.id), bytes(&unbroken, &run.id), "{}", run.id);
+        assert_eq!(
+            bytes(&study, &run.id),
+            bytes(&unbroken, &run.id),
+            "{}",
+            run.id
+        );
+    }
+}
+
+#[test]
+fn the_shipped_study_files_hold_the_papers_grids() {
+    let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies");
+    // Main: 7 CR distributions × 3 ratios × 10 seeds, and one baseline run per seed. Bins: 5 × 10.
+    // Models: robot and ship, CR and baseline, 10 seeds. Smoke: 2 × 2. The repro-* files: the same
+    // grids with 3 seeds, and the same run ids.
+    for (file, runs) in [
+        ("paper-main.toml", 7 * 3 * 10 + 10),
+        ("paper-bins.toml", 5 * 10),
+        ("paper-models.toml", 2 * 2 * 10),
+        ("smoke.toml", 4),
+        ("repro-main.toml", 7 * 3 * 3 + 3),
+        ("repro-bins.toml", 5 * 3),
+        ("repro-models.toml", 2 * 2 * 3),
+    ] {
+        let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
+        assert_eq!(s.runs.len(), runs, "{file}");
+        for r in &s.runs {
+            assert!(
+                r.config.validation.is_file(),
+                "{file}: {}",
+                r.config.validation.display()
+            );
+        }
+        if let Some(paper) = file.strip_prefix("repro-") {
+            let full = Study::load(&studies.join(format!("paper-{paper}")), None).unwrap();
+            for r in &s.runs {
+                let same = full.run(&r.id).unwrap_or_else(|e| panic!("{file}: {e}"));
+                assert_eq!(
+                    (r.config.seed, same.config.steps),
+                    (same.config.seed, 20_000_000)
+                );
+            }
+        }
     }
 }

@@ -322,7 +322,36 @@ fn task(a: Task) -> Result<()> {
             run.id
         );
     }
-    match local::execute(&study, run, &stop, Show::Quiet, a.threads)? {
+    // A batch log has no progress bar: a line a minute (step, rate) instead.
+    let steps = std::sync::atomic::AtomicU64::new(0);
+    let finished = AtomicBool::new(false);
+    let ended = std::thread::scope(|s| {
+        s.spawn(|| {
+            // (time, step) of the last line; the rate starts at the first count seen, which
+            // for a resumed run is its checkpoint's step, not 0.
+            let mut last: Option<(std::time::Instant, u64)> = None;
+            while !finished.load(Ordering::SeqCst) {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+                let now = steps.load(Ordering::Relaxed);
+                match last {
+                    None if now > 0 => last = Some((std::time::Instant::now(), now)),
+                    Some((t, before)) if t.elapsed().as_secs() >= 60 => {
+                        let rate = now.saturating_sub(before) as f64 / t.elapsed().as_secs_f64();
+                        println!(
+                            "{}: step {now} of {} ({rate:.0} steps/s)",
+                            run.id, run.config.steps
+                        );
+                        last = Some((std::time::Instant::now(), now));
+                    }
+                    _ => {}
+                }
+            }
+        });
+        let r = local::execute(&study, run, &stop, Show::Steps(&steps), a.threads);
+        finished.store(true, Ordering::SeqCst);
+        r
+    });
+    match ended? {
         Ended::Finished => {
             let o = super::read_outcome(&dir).context("done.json unreadable after the run")?;
             outln!(
