@@ -52,12 +52,19 @@ impl FileKind {
     }
 }
 
-impl fmt::Display for FileKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+impl FileKind {
+    /// `pool` or `validation set`.
+    pub fn name(self) -> &'static str {
+        match self {
             FileKind::Pool => "pool",
             FileKind::Validation => "validation set",
-        })
+        }
+    }
+}
+
+impl fmt::Display for FileKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -260,7 +267,9 @@ impl fmt::Display for FileError {
             ),
             FileError::BadMagic { found } => write!(
                 f,
-                "not a veer scenario file (magic {found:?}, expected {MAGIC:?})"
+                "not a veer scenario file (it starts with \"{}\", a scenario file with \"{}\")",
+                found.escape_ascii(),
+                MAGIC.escape_ascii()
             ),
             FileError::UnsupportedVersion { found } => write!(
                 f,

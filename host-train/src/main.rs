@@ -552,8 +552,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
                 None,
                 Some(a.model),
                 rules(a.profile, a.file_preset),
-            )
-            .with_context(|| format!("reading pool {}", path.display()))?;
+            )?;
             let grid = pool.header().grid;
             (validation::from_pool(&pool, a.size, a.seed)?, grid)
         }
@@ -599,8 +598,7 @@ fn validation_build(a: ValidationBuild) -> Result<()> {
 
 /// Opens a scenario file of any kind and model under `rules`.
 fn open_scenarios(path: &std::path::Path, rules: ReadRules) -> Result<ScenarioFile> {
-    ScenarioFile::open_expecting(path, None, None, rules)
-        .with_context(|| format!("reading {}", path.display()))
+    Ok(ScenarioFile::open_expecting(path, None, None, rules)?)
 }
 
 fn export(a: Export) -> Result<()> {
@@ -665,8 +663,7 @@ fn sample(a: Sample) -> Result<()> {
         None,
         Some(a.model),
         rules(a.profile, a.file_preset),
-    )
-    .with_context(|| format!("reading pool {}", a.pool.display()))?;
+    )?;
     let index = PoolIndex::build(&pool)?;
     let cells = index.cells();
     let mut s = Sampler::new(index, &a.cr, &a.ratio, a.seed)?;
@@ -913,7 +910,8 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     if let Some(n) = a.limit {
         records.truncate(n);
     }
-    let scenarios = scenario_format::scenarios(&records)?;
+    let scenarios = scenario_format::scenarios(&records)
+        .map_err(|e| e.in_file(file.header().kind.name(), &a.scenarios))?;
     let cells = file.header().cells();
     let summary = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
         &Controller::new(actor, m)?,
@@ -972,13 +970,23 @@ fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
     if actor.model.is_empty() {
         actor.model = model.name().into();
     }
+    if actor.model != model.name() {
+        bail!(
+            "{}: the actor is for {:?}, the calibration set {} holds {} scenarios",
+            a.actor.display(),
+            actor.model,
+            a.calibrate.display(),
+            model.name()
+        );
+    }
     let f32_bytes = actor.to_weights_file()?;
     let f32_actor = any_actor(&f32_bytes)?;
     let mut records = file.read_all()?;
     if let Some(n) = a.limit {
         records.truncate(n);
     }
-    let scenarios = scenario_format::scenarios(&records)?;
+    let scenarios = scenario_format::scenarios(&records)
+        .map_err(|e| e.in_file(file.header().kind.name(), &a.calibrate))?;
     let calibration = veer_host::with_model!(model, profile, |m| quantize::collect_observations(
         &m, &scenarios, &f32_actor
     ))?;
@@ -1088,6 +1096,11 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
                 update_rate,
                 share(update_rate),
                 if a.threads > 1 { " of one core" } else { "" }
+            );
+            outln!(
+                "FMA peak of two threads at once {:.1} GMAC/s = {:.2}x one thread: the ceiling of a two-thread speed-up of FMA-bound work on this machine",
+                k.peak_two_threads,
+                k.peak_two_threads / k.peak
             );
         }
         None => {

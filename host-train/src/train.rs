@@ -562,7 +562,8 @@ fn run<D: Dynamics + Clone + Sync>(
                 .pool
                 .as_ref()
                 .context("the scenarios environment needs --pool")?;
-            let pool = ScenarioFile::open_expecting(pool_path, None, Some(cfg.model), cfg.profile)?;
+            let pool = ScenarioFile::open_expecting(pool_path, None, Some(cfg.model), cfg.profile)
+                .map_err(|e| e.in_file("pool", pool_path))?;
             let cr = CrDistribution::parse(&cfg.cr_dist)?;
             let ratio = ObstacleRatio::parse(&cfg.obstacles)?;
             let sampler = Sampler::new(PoolIndex::build(&pool)?, &cr, &ratio, env_seed)?;

@@ -436,3 +436,73 @@ fn wrong_kinds_of_paths_are_named() {
         "exists and is not a directory",
     );
 }
+
+/// Issue 13 item 9: a scenario-file error names the file and what it is to the command, once;
+/// and an actor is never calibrated on another model's scenarios.
+#[test]
+fn scenario_file_errors_name_the_file_and_models_must_match() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../data");
+    let pm_actor = format!("{data}/point-mass.actor.veer");
+    let pm_val = format!("{data}/point-mass.val");
+    let robot_val = format!("{data}/robot.val");
+    let dir = tempfile::tempdir().unwrap();
+    let garbage = dir.path().join("garbage.pool");
+    std::fs::write(&garbage, b"garbage\n").unwrap();
+    let g = garbage.to_str().unwrap();
+    let q8 = dir.path().join("a.q8");
+    let q8 = q8.to_str().unwrap();
+
+    let out = run(&[
+        "quantize",
+        &pm_actor,
+        "--calibrate",
+        &robot_val,
+        "--out",
+        q8,
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    for needle in ["point-mass", "robot.val", "robot scenarios"] {
+        assert!(err.contains(needle), "`{needle}` not in: {err}");
+    }
+    assert!(!Path::new(q8).exists(), "nothing is written on a refusal");
+
+    let train = |pool: &str| {
+        let out = dir.path().join("run");
+        let args = [
+            "train",
+            "--model",
+            "point-mass",
+            "--pool",
+            pool,
+            "--validation",
+            &pm_val,
+            "--steps",
+            "100",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(!out.exists(), "a failed train leaves no run directory");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = train(g);
+    assert!(
+        err.contains(&format!("scenario file {g}: not a veer scenario file")),
+        "{err}"
+    );
+    assert!(err.contains(r#"it starts with "garbage\n""#), "{err}");
+    assert_eq!(
+        err.matches("not a veer scenario file").count(),
+        1,
+        "said once: {err}"
+    );
+    let err = train(&robot_val);
+    assert!(
+        err.contains(&format!("validation set {robot_val}: model mismatch")),
+        "{err}"
+    );
+    assert_eq!(err.matches("model mismatch").count(), 1, "said once: {err}");
+    fails(&["pool", "stats", g], "garbage.pool");
+}

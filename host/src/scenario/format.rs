@@ -92,6 +92,16 @@ pub enum FormatError {
         /// What is wrong.
         reason: String,
     },
+    /// Any of the others, in a file the message names (what the file is for, and its path).
+    #[error("{what} {}: {inner}", path.display())]
+    InFile {
+        /// What the file is to the command (`pool`, `validation set`, `calibration set`, …).
+        what: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it (not a `source`: the message already holds it).
+        inner: Box<FormatError>,
+    },
     /// An existing file's header differs from the one a command would write.
     #[error("{}: existing file does not match this command: {} is {} in the file, {} requested (use another --out or delete the file)", path.display(), diff.field, diff.file, diff.want)]
     HeaderMismatch {
@@ -100,6 +110,23 @@ pub enum FormatError {
         /// The field that differs, with the file's and the requested value.
         diff: Difference,
     },
+}
+
+impl FormatError {
+    /// This error named as being about `path`, the command's `what` (an error that already names
+    /// its file is returned as it is).
+    pub fn in_file(self, what: &'static str, path: &std::path::Path) -> FormatError {
+        match self {
+            FormatError::Io { .. }
+            | FormatError::HeaderMismatch { .. }
+            | FormatError::InFile { .. } => self,
+            other => FormatError::InFile {
+                what,
+                path: path.to_path_buf(),
+                inner: Box::new(other),
+            },
+        }
+    }
 }
 
 /// Header errors keep veer-core's type and message; a record error becomes

@@ -340,7 +340,7 @@ impl ScenarioFile {
         // tail beyond the whole records this map covers.
         #[allow(unsafe_code)]
         let map = unsafe { Mmap::map(&file) }.map_err(io(path))?;
-        let (header, count) = check_layout(&map)?;
+        let (header, count) = check_layout(&map).map_err(|e| e.in_file("scenario file", path))?;
         Ok(ScenarioFile {
             path: path.to_path_buf(),
             header,
@@ -358,23 +358,24 @@ impl ScenarioFile {
         rules: impl Into<ReadRules>,
     ) -> Result<Self, FormatError> {
         let f = Self::open(path)?;
+        let named = |e: FormatError| e.in_file(f.header.kind.name(), path);
         if let Some(k) = kind {
             if f.header.kind != k {
-                return Err(FormatError::WrongKind {
+                return Err(named(FormatError::WrongKind {
                     expected: k,
                     found: f.header.kind,
-                });
+                }));
             }
         }
         if let Some(m) = model {
             if f.header.model != m {
-                return Err(FormatError::ModelMismatch {
+                return Err(named(FormatError::ModelMismatch {
                     expected: m,
                     found: f.header.model,
-                });
+                }));
             }
         }
-        check_rules(&f.header, rules.into())?;
+        check_rules(&f.header, rules.into()).map_err(named)?;
         Ok(f)
     }
 
@@ -409,11 +410,15 @@ impl ScenarioFile {
 
     /// Record `i` (N_obst and hits checked; [`Record::scenario`] checks the rest).
     pub fn record(&self, i: u64) -> Result<Record, FormatError> {
-        let b = self.record_bytes(i).ok_or_else(|| FormatError::BadRecord {
-            index: i,
-            reason: format!("index out of range (the file has {} records)", self.count),
+        let b = self.record_bytes(i).ok_or_else(|| {
+            FormatError::BadRecord {
+                index: i,
+                reason: format!("index out of range (the file has {} records)", self.count),
+            }
+            .in_file(self.header.kind.name(), &self.path)
         })?;
-        Record::from_bytes(b, i, self.header.cells()).map_err(FormatError::from)
+        Record::from_bytes(b, i, self.header.cells())
+            .map_err(|e| FormatError::from(e).in_file(self.header.kind.name(), &self.path))
     }
 
     /// All records in order.

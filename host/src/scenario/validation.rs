@@ -253,7 +253,8 @@ impl ValidationSet {
         let kind = Some(FileKind::Validation);
         let f = ScenarioFile::open_expecting(path, kind, Some(model), profile)?;
         let records = f.read_all()?;
-        let scenarios = super::format::scenarios(&records)?;
+        let scenarios =
+            super::format::scenarios(&records).map_err(|e| e.in_file("validation set", path))?;
         Ok(ValidationSet {
             header: *f.header(),
             records,
