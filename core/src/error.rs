@@ -13,6 +13,9 @@ pub enum Error {
     NonFinite(&'static str),
     /// A finite value outside its documented domain (e.g. a negative speed, a zero step).
     OutOfRange(&'static str),
+    /// A finite position, speed or rate larger in magnitude than
+    /// [`MAX_INPUT`](crate::limits::MAX_INPUT), the bound of every observation input.
+    BeyondBound(&'static str),
     /// A scenario had no obstacle; at least one is required.
     NoObstacles,
     /// More obstacles than a scenario holds ([`crate::scenario::MAX_OBSTACLES`]).
@@ -60,6 +63,11 @@ impl fmt::Display for Error {
         match self {
             Error::NonFinite(what) => write!(f, "{what} is not finite"),
             Error::OutOfRange(what) => write!(f, "{what} is out of range"),
+            Error::BeyondBound(what) => write!(
+                f,
+                "{what} is beyond ±{:e}, the largest magnitude veer accepts",
+                crate::limits::MAX_INPUT
+            ),
             Error::NoObstacles => write!(f, "a scenario needs at least one obstacle"),
             Error::TooManyObstacles { given } => write!(
                 f,

@@ -293,10 +293,10 @@ mod tests {
             x: 1e30,
             ..Obstacle::default()
         };
-        assert!(matches!(
+        assert_eq!(
             Observation::build(pm.preset(), &agent, &[far]),
-            Err(Error::OutOfRange(_))
-        ));
+            Err(Error::BeyondBound("obstacle x"))
+        );
         let mut p = *pm.preset();
         p.d_scale = 0.0;
         assert!(matches!(

@@ -40,7 +40,7 @@ impl Obstacle {
     }
 
     /// [`Obstacle::validated`], and |x|, |y|, speed ≤ [`MAX_INPUT`](crate::limits::MAX_INPUT)
-    /// ([`Error::OutOfRange`] naming the first beyond).
+    /// ([`Error::BeyondBound`] naming the first beyond).
     pub fn bounded(self) -> Result<Self, Error> {
         let o = self.validated()?;
         for (x, what) in [
@@ -49,7 +49,7 @@ impl Obstacle {
             (o.speed, "obstacle speed"),
         ] {
             if x.abs() > crate::limits::MAX_INPUT {
-                return Err(Error::OutOfRange(what));
+                return Err(Error::BeyondBound(what));
             }
         }
         Ok(o)

@@ -76,10 +76,13 @@ mod tests {
         let far = Obstacle { x: 1e30, ..o };
         assert_eq!(
             Scenario::new(a, &[far]),
-            Err(Error::OutOfRange("obstacle x"))
+            Err(Error::BeyondBound("obstacle x"))
         );
         let spin = State::new(0.0, 0.0, 0.0, 1.0, 0.0, 1e30);
-        assert_eq!(Scenario::new(spin, &[o]), Err(Error::OutOfRange("state r")));
+        assert_eq!(
+            Scenario::new(spin, &[o]),
+            Err(Error::BeyondBound("state r"))
+        );
         let back = Obstacle { speed: -1.0, ..o };
         assert!(matches!(
             Scenario::new(a, &[back]),

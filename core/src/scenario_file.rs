@@ -1,5 +1,7 @@
 //! The byte layout of veer's scenario files (pools and validation sets, magic `VEERSCEN`):
-//! encoding and decoding of the 96-byte [`Header`] and the 60-byte [`Record`]s, without std.
+//! encoding and decoding of the 96-byte [`Header`] and the 64-byte [`Record`]s (each with its own
+//! CRC-32, so an edited or flipped record byte is found; 60 bytes without it in versions 1 and 2),
+//! without std.
 //!
 //! [docs/formats.md](../../docs/formats.md) is the one description of the format; this module is
 //! its one implementation, shared by veer-host (`scenario::format`, which adds the file-level
@@ -18,13 +20,16 @@ use core::fmt;
 
 /// The first 8 bytes of every veer scenario file.
 pub const MAGIC: [u8; 8] = *b"VEERSCEN";
-/// The format version this build writes; it also reads version 1, whose files all predate risk
-/// profiles and were made under `paper-text` (byte 11 was reserved, 0 = `paper-text`).
-pub const FORMAT_VERSION: u16 = 2;
+/// The format version this build writes: records carry a CRC-32. It also reads version 2
+/// (records without one) and version 1, whose files all predate risk profiles and were made under
+/// `paper-text` (byte 11 was reserved, 0 = `paper-text`).
+pub const FORMAT_VERSION: u16 = 3;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 96;
-/// Record length, bytes.
-pub const RECORD_LEN: usize = 60;
+/// Record length, bytes: [`RECORD_DATA_LEN`] bytes of data, then their CRC-32.
+pub const RECORD_LEN: usize = 64;
+/// A record's data bytes (all of a version 1 or 2 record, which has no CRC).
+pub const RECORD_DATA_LEN: usize = 60;
 /// Length of the NUL-padded model name field.
 pub const MODEL_NAME_LEN: usize = 16;
 
@@ -102,6 +107,10 @@ pub struct Header {
     pub generator: u16,
     /// Number of records, or 0 for a streamed pool (count taken from the file length).
     pub count: u64,
+    /// The format version of the file it was read from ([`FORMAT_VERSION`] for one to be
+    /// written: [`Header::to_bytes`] always writes this build's version). It sets the record
+    /// layout ([`Header::record_len`]).
+    pub version: u16,
 }
 
 /// A header value, for messages that name what differs.
@@ -161,7 +170,7 @@ pub enum FileError {
         /// The first bytes.
         found: [u8; 8],
     },
-    /// A format version other than 1 or [`FORMAT_VERSION`].
+    /// A format version other than 1 to [`FORMAT_VERSION`].
     UnsupportedVersion {
         /// The version in the file.
         found: u16,
@@ -188,10 +197,12 @@ pub enum FileError {
         /// The byte.
         found: u8,
     },
-    /// A record size other than [`RECORD_LEN`].
+    /// A record size other than the version's ([`Header::record_len`]).
     RecordSize {
         /// The stored size.
         found: u16,
+        /// The version's size.
+        expected: u16,
     },
     /// An empty grid, or one of more than [`MAX_GRID_CELLS`] cells.
     BadGrid {
@@ -214,12 +225,23 @@ pub enum FileError {
         /// Its value.
         range: Interval,
     },
-    /// Record `index` is shorter than [`RECORD_LEN`].
+    /// Record `index` is shorter than the file's record length.
     ShortRecord {
         /// Record index.
         index: u64,
         /// Its length.
         len: usize,
+        /// The file's record length.
+        expected: usize,
+    },
+    /// Record `index`'s CRC-32 does not match its bytes: edited or corrupted.
+    RecordChecksum {
+        /// Record index.
+        index: u64,
+        /// Stored CRC.
+        stored: u32,
+        /// Computed CRC.
+        computed: u32,
     },
     /// Record `index` has N_obst outside 1..=3.
     ObstacleCount {
@@ -244,6 +266,7 @@ impl FileError {
     pub fn record_index(&self) -> Option<u64> {
         match *self {
             FileError::ShortRecord { index, .. }
+            | FileError::RecordChecksum { index, .. }
             | FileError::ObstacleCount { index, .. }
             | FileError::Hits { index, .. } => Some(index),
             _ => None,
@@ -273,7 +296,7 @@ impl fmt::Display for FileError {
             ),
             FileError::UnsupportedVersion { found } => write!(
                 f,
-                "scenario file format version {found} is not supported (this build reads 1 and {FORMAT_VERSION})"
+                "scenario file format version {found} is not supported (this build reads 1 to {FORMAT_VERSION})"
             ),
             FileError::HeaderChecksum { stored, computed } => write!(
                 f,
@@ -294,9 +317,9 @@ impl fmt::Display for FileError {
                 f,
                 "header: unknown risk profile byte {found} (0 = paper-text, 1 = authors)"
             ),
-            FileError::RecordSize { found } => write!(
+            FileError::RecordSize { found, expected } => write!(
                 f,
-                "header: record size {found}, this build reads {RECORD_LEN}"
+                "header: record size {found}, this format version has {expected}"
             ),
             FileError::BadGrid { n_u, n_r } => write!(
                 f,
@@ -310,9 +333,15 @@ impl fmt::Display for FileError {
                 "header: {field} is {}, must be finite with lo <= hi",
                 Value::Range(*range)
             ),
-            FileError::ShortRecord { len, .. } => {
-                write!(f, "{len} bytes, a record has {RECORD_LEN}")
+            FileError::ShortRecord { len, expected, .. } => {
+                write!(f, "{len} bytes, a record has {expected}")
             }
+            FileError::RecordChecksum {
+                stored, computed, ..
+            } => write!(
+                f,
+                "checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the record was edited or corrupted"
+            ),
             FileError::ObstacleCount { n_obst, .. } => {
                 write!(f, "N_obst = {n_obst}, must be 1..=3")
             }
@@ -386,7 +415,31 @@ impl Header {
             seed,
             generator,
             count,
+            version: FORMAT_VERSION,
         }
+    }
+
+    /// Bytes per record in this file's version: [`RECORD_LEN`] from version 3 on, with a
+    /// CRC-32; [`RECORD_DATA_LEN`] before, without.
+    pub fn record_len(&self) -> usize {
+        if self.has_record_checksums() {
+            RECORD_LEN
+        } else {
+            RECORD_DATA_LEN
+        }
+    }
+
+    /// Whether the records carry a CRC-32 (version 3 on).
+    pub fn has_record_checksums(&self) -> bool {
+        self.version >= 3
+    }
+
+    /// The bytes of record `i` of `file` (the whole file, header included), if it holds them
+    /// whole.
+    pub fn record_bytes<'a>(&self, file: &'a [u8], i: usize) -> Option<&'a [u8]> {
+        let len = self.record_len();
+        let at = i.checked_mul(len)?.checked_add(HEADER_LEN)?;
+        file.get(at..at.checked_add(len)?)
     }
 
     /// The model's SPEC preset under the file's profile.
@@ -429,7 +482,8 @@ impl Header {
         Ok(())
     }
 
-    /// The 96 header bytes, with [`MAGIC`], [`FORMAT_VERSION`] and the CRC-32 of bytes 0..92.
+    /// The 96 header bytes, with [`MAGIC`], [`FORMAT_VERSION`] (whatever `self.version`: this
+    /// build writes its own records), [`RECORD_LEN`] and the CRC-32 of bytes 0..92.
     pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
         let mut b = [0u8; HEADER_LEN];
         put(&mut b, 0, &MAGIC);
@@ -473,7 +527,7 @@ impl Header {
             return Err(FileError::BadMagic { found });
         }
         let version = u16_at(b, 8);
-        if version != 1 && version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&version) {
             return Err(FileError::UnsupportedVersion { found: version });
         }
         let stored = u32::from_le_bytes(bytes(b, 92));
@@ -491,8 +545,16 @@ impl Header {
         let profile =
             RiskProfile::from_code(profile).ok_or(FileError::UnknownProfile { found: profile })?;
         let record_len = u16_at(b, 76);
-        if usize::from(record_len) != RECORD_LEN {
-            return Err(FileError::RecordSize { found: record_len });
+        let expected = if version >= 3 {
+            RECORD_LEN
+        } else {
+            RECORD_DATA_LEN
+        } as u16;
+        if record_len != expected {
+            return Err(FileError::RecordSize {
+                found: record_len,
+                expected,
+            });
         }
         let (n_u, n_r) = (u16_at(b, 40), u16_at(b, 42));
         let grid = Grid::new(n_u, n_r).map_err(|_| FileError::BadGrid { n_u, n_r })?;
@@ -511,6 +573,7 @@ impl Header {
             seed: u64_at(b, 68),
             generator: u16_at(b, 78),
             count: u64_at(b, 80),
+            version,
         };
         header.check()?;
         Ok(header)
@@ -528,7 +591,11 @@ impl Header {
             self.generator,
             self.count,
         );
-        self.first_difference(&want)
+        // The format version is no preset value: an older file's CR is as good.
+        self.first_difference(&Header {
+            version: self.version,
+            ..want
+        })
     }
 
     /// The first field in which `self` (a file's header) differs from `want`.
@@ -548,6 +615,7 @@ impl Header {
                 ("seed", Value::Int(h.seed)),
                 ("generator version", Value::Int(u64::from(h.generator))),
                 ("record count", Value::Int(h.count)),
+                ("format version", Value::Int(u64::from(h.version))),
             ]
         };
         fields(self)
@@ -556,12 +624,6 @@ impl Header {
             .find(|((_, file), (_, want))| file != want)
             .map(|((field, file), (_, want))| Difference { field, file, want })
     }
-}
-
-/// The bytes of record `i` of `file` (after the header), if the file holds them whole.
-pub fn record_bytes(file: &[u8], i: usize) -> Option<&[u8]> {
-    let at = i.checked_mul(RECORD_LEN)?.checked_add(HEADER_LEN)?;
-    file.get(at..at.checked_add(RECORD_LEN)?)
 }
 
 /// One scenario: the agent starts at the origin, heading 0, with (u₀, 0, r₀); 1 to 3 obstacles;
@@ -619,7 +681,8 @@ impl Record {
         f64::from(self.hits) / f64::from(cells.max(1))
     }
 
-    /// The 60 record bytes (obstacle slots past `n_obst` written as zeros).
+    /// The 64 record bytes of this build's format (obstacle slots past `n_obst` written as
+    /// zeros), the last 4 the CRC-32 of the first 60.
     pub fn to_bytes(&self) -> [u8; RECORD_LEN] {
         let mut b = [0u8; RECORD_LEN];
         put(&mut b, 0, &self.u0.to_le_bytes());
@@ -636,18 +699,36 @@ impl Record {
                 put(&mut b, 12 + 16 * k + 4 * m, &v.to_le_bytes());
             }
         }
+        let crc = crc32fast::hash(b.get(..RECORD_DATA_LEN).unwrap_or(&[]));
+        put(&mut b, RECORD_DATA_LEN, &crc.to_le_bytes());
         b
     }
 
-    /// Decodes a record; `index` only labels errors. Checks the length, 1 ≤ N_obst ≤ 3 and
-    /// hits ≤ `cells`; the scenario itself is checked by [`Record::scenario`].
-    pub fn from_bytes(b: &[u8], index: u64, cells: u32) -> Result<Self, FileError> {
-        if b.len() < RECORD_LEN {
+    /// Decodes a record of a file with `header`; `index` only labels errors. Checks the length,
+    /// the CRC-32 (version 3 on), 1 ≤ N_obst ≤ 3 and hits ≤ the header's cells; the scenario
+    /// itself is checked by [`Record::scenario`].
+    pub fn from_bytes(b: &[u8], index: u64, header: &Header) -> Result<Self, FileError> {
+        let expected = header.record_len();
+        if b.len() < expected {
             return Err(FileError::ShortRecord {
                 index,
                 len: b.len(),
+                expected,
             });
         }
+        if header.has_record_checksums() {
+            let stored = u32::from_le_bytes(bytes(b, RECORD_DATA_LEN));
+            let computed = crc32fast::hash(b.get(..RECORD_DATA_LEN).unwrap_or(&[]));
+            // Fuzzing builds skip the checksum, as for the header.
+            if stored != computed && !cfg!(fuzzing) {
+                return Err(FileError::RecordChecksum {
+                    index,
+                    stored,
+                    computed,
+                });
+            }
+        }
+        let cells = header.cells();
         let n_obst = bytes::<1>(b, 8)[0];
         if !(1..=MAX_OBSTACLES as u8).contains(&n_obst) {
             return Err(FileError::ObstacleCount { index, n_obst });
@@ -694,7 +775,11 @@ mod tests {
 
     /// The header with bytes `at..` replaced by `patch` and the CRC recomputed.
     fn patched(h: &Header, at: usize, patch: &[u8]) -> [u8; HEADER_LEN] {
-        let mut b = h.to_bytes();
+        resealed_header(h.to_bytes(), at, patch)
+    }
+
+    /// Header bytes `b` with bytes `at..` replaced by `patch` and the CRC recomputed.
+    fn resealed_header(mut b: [u8; HEADER_LEN], at: usize, patch: &[u8]) -> [u8; HEADER_LEN] {
         b[at..at + patch.len()].copy_from_slice(patch);
         let crc = crc32fast::hash(&b[..92]);
         b[92..].copy_from_slice(&crc.to_le_bytes());
@@ -719,7 +804,26 @@ mod tests {
         );
         assert_eq!(
             d(&patched(&h, 76, &[61, 0])),
-            Err(FileError::RecordSize { found: 61 })
+            Err(FileError::RecordSize {
+                found: 61,
+                expected: 64
+            })
+        );
+        // Version 2 has 60-byte records, without a checksum.
+        let v2 = resealed_header(patched(&h, 8, &[2, 0]), 76, &[60, 0]);
+        let v2 = Header::decode(&v2).unwrap();
+        assert_eq!((v2.version, v2.record_len()), (2, 60));
+        assert!(!v2.has_record_checksums());
+        assert_eq!(
+            d(&patched(&h, 8, &[2, 0])),
+            Err(FileError::RecordSize {
+                found: 64,
+                expected: 60
+            })
+        );
+        assert_eq!(
+            d(&patched(&h, 8, &[4, 0])),
+            Err(FileError::UnsupportedVersion { found: 4 })
         );
         // The crafted header of issue 13: a 65535 x 65535 grid with a valid checksum.
         let big = patched(&h, 40, &[0xff, 0xff, 0xff, 0xff]);
@@ -783,6 +887,13 @@ mod tests {
         other.seed = 8;
         assert_eq!(h.first_difference(&other).map(|d| d.field), Some("seed"));
         assert_eq!(h.preset_difference(&other.preset()), None);
+        // A file of an older version is never extended with this build's records.
+        let mut old = h;
+        old.version = 2;
+        assert_eq!(
+            old.first_difference(&h).map(|d| d.field),
+            Some("format version")
+        );
     }
 
     #[test]
@@ -806,23 +917,28 @@ mod tests {
         let mut file = [0u8; HEADER_LEN + RECORD_LEN];
         file[..HEADER_LEN].copy_from_slice(&hb);
         file[HEADER_LEN..].copy_from_slice(&r.to_bytes());
-        assert!(file[HEADER_LEN + 44..].iter().all(|&x| x == 0));
-        let back = Record::from_bytes(record_bytes(&file, 0).unwrap(), 0, h.cells()).unwrap();
+        assert!(file[HEADER_LEN + 44..HEADER_LEN + 60]
+            .iter()
+            .all(|&x| x == 0));
+        let back = Record::from_bytes(h.record_bytes(&file, 0).unwrap(), 0, &h).unwrap();
         assert_eq!((back.u0, back.r0, back.hits), (1.5, -0.05, 17));
         assert_eq!(back.used_obstacles(), &[o, o]);
         assert_eq!(back.obstacles[2], Obstacle::default());
-        assert_eq!(record_bytes(&file, 1), None);
+        assert_eq!(h.record_bytes(&file, 1), None);
+        // A bad N_obst behind a valid checksum.
         let mut bad = r.to_bytes();
         bad[8] = 4;
         assert_eq!(
-            Record::from_bytes(&bad, 3, 121),
+            Record::from_bytes(&resealed(bad), 3, &h),
             Err(FileError::ObstacleCount {
                 index: 3,
                 n_obst: 4
             })
         );
+        let mut small = h;
+        small.grid = Grid::new(2, 5).unwrap();
         assert_eq!(
-            Record::from_bytes(&r.to_bytes(), 5, 10),
+            Record::from_bytes(&r.to_bytes(), 5, &small),
             Err(FileError::Hits {
                 index: 5,
                 hits: 17,
@@ -830,8 +946,59 @@ mod tests {
             })
         );
         assert_eq!(
-            Record::from_bytes(&file[HEADER_LEN..HEADER_LEN + 59], 4, 121),
-            Err(FileError::ShortRecord { index: 4, len: 59 })
+            Record::from_bytes(&file[HEADER_LEN..HEADER_LEN + 63], 4, &h),
+            Err(FileError::ShortRecord {
+                index: 4,
+                len: 63,
+                expected: 64
+            })
         );
+    }
+
+    /// `b` with its CRC recomputed.
+    fn resealed(mut b: [u8; RECORD_LEN]) -> [u8; RECORD_LEN] {
+        let crc = crc32fast::hash(&b[..RECORD_DATA_LEN]);
+        b[RECORD_DATA_LEN..].copy_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn every_flipped_record_bit_is_found_and_old_records_have_no_checksum() {
+        let h = header();
+        let o = Obstacle::new(10.0, -20.0, 3.0, 0.5).unwrap();
+        let r = Record {
+            u0: 1.0,
+            r0: 0.01,
+            n_obst: 1,
+            hits: 3,
+            obstacles: [o, Obstacle::default(), Obstacle::default()],
+        };
+        let good = r.to_bytes();
+        assert_eq!(Record::from_bytes(&good, 0, &h), Ok(r));
+        // CRC-32 finds every single-bit error (and every burst up to 32 bits), the hits field's
+        // and the checksum's own included.
+        for bit in 0..RECORD_LEN * 8 {
+            let mut b = good;
+            b[bit / 8] ^= 1 << (bit % 8);
+            assert!(
+                matches!(
+                    Record::from_bytes(&b, 9, &h),
+                    Err(FileError::RecordChecksum { index: 9, .. })
+                ),
+                "bit {bit}"
+            );
+        }
+        // A version-2 file: its 60 bytes read as they are, an edit included.
+        let mut v2 = h;
+        v2.version = 2;
+        let mut old = [0u8; RECORD_DATA_LEN];
+        old.copy_from_slice(&good[..RECORD_DATA_LEN]);
+        old[10] = 4;
+        let back = Record::from_bytes(&old, 0, &v2).unwrap();
+        assert_eq!(back.hits, 4);
+        assert!(matches!(
+            Record::from_bytes(&old, 0, &h),
+            Err(FileError::ShortRecord { len: 60, .. })
+        ));
     }
 }

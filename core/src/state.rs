@@ -89,7 +89,7 @@ impl State {
     }
 
     /// [`State::validated`], and |x|, |y|, |u|, |v|, |r| ≤ [`MAX_INPUT`](crate::limits::MAX_INPUT)
-    /// ([`Error::OutOfRange`] naming the first beyond): what the observation accepts, and so
+    /// ([`Error::BeyondBound`] naming the first beyond): what the observation accepts, and so
     /// what a scenario may hold.
     pub fn bounded(self) -> Result<Self, Error> {
         let s = self.validated()?;
@@ -101,7 +101,7 @@ impl State {
             (s.twist.r, "state r"),
         ] {
             if x.abs() > crate::limits::MAX_INPUT {
-                return Err(Error::OutOfRange(what));
+                return Err(Error::BeyondBound(what));
             }
         }
         Ok(s)

@@ -86,7 +86,7 @@ proptest! {
                     prop_assert_eq!(obs.len(), Observation::len_for(&preset));
                     in_bounds(&obs)?;
                 }
-                Err(Error::OutOfRange(_)) => {
+                Err(Error::BeyondBound(_)) => {
                     let big = |x: f32| x.abs() > MAX_INPUT;
                     let a = agent;
                     prop_assert!(

@@ -26,7 +26,7 @@ use veer_core::dynamics::{Dynamics, PointMass};
 use veer_core::episode::Outcome;
 use veer_core::model::ModelKind;
 use veer_core::preset::Preset;
-use veer_core::scenario_file::{self, Difference, FileError, Header, Record};
+use veer_core::scenario_file::{Difference, FileError, Header, Record};
 
 /// Scenarios the firmware runs (the first records of the file).
 pub const SCENARIOS: usize = 60;
@@ -144,10 +144,12 @@ pub fn write_line(
 
 /// Record `index` of the scenario file `file` (header already checked by [`point_mass_file`]).
 pub fn record(file: &[u8], header: &Header, index: usize) -> Result<Record, LinesError> {
-    let b = scenario_file::record_bytes(file, index).ok_or(LinesError::TooFewRecords {
-        wanted: index.saturating_add(1),
-    })?;
-    Record::from_bytes(b, index as u64, header.cells()).map_err(LinesError::File)
+    let b = header
+        .record_bytes(file, index)
+        .ok_or(LinesError::TooFewRecords {
+            wanted: index.saturating_add(1),
+        })?;
+    Record::from_bytes(b, index as u64, header).map_err(LinesError::File)
 }
 
 /// The header of `file`, checked to be a point-mass file made under the point mass's preset.

@@ -293,6 +293,22 @@ enum ScenariosCmd {
     Import(Import),
     /// Draw scenarios from a pool by CR distribution and obstacle ratio; report the fit.
     Sample(Sample),
+    /// Rewrite a scenario file of an older format version (1 or 2: records without a checksum)
+    /// in this build's, record for record; a pool so upgraded resumes with `pool build`.
+    Upgrade(Upgrade),
+}
+
+#[derive(Args, Debug)]
+struct Upgrade {
+    #[command(flatten)]
+    profile: ProfileArg,
+    #[command(flatten)]
+    file_preset: FilePresetArg,
+    /// A pool or validation file of any supported format version.
+    file: PathBuf,
+    /// Output scenario file (written atomically; not the input).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -494,6 +510,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Scenarios(ScenariosCmd::Export(a)) => export(a),
         Command::Scenarios(ScenariosCmd::Import(a)) => import(a),
         Command::Scenarios(ScenariosCmd::Sample(a)) => sample(a),
+        Command::Scenarios(ScenariosCmd::Upgrade(a)) => upgrade(a),
         Command::BaselineStats(a) => baseline_stats(a),
         Command::Train(a) => train_cmd(*a),
         Command::Eval(a) => eval_cmd(a),
@@ -606,6 +623,25 @@ fn export(a: Export) -> Result<()> {
     let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
     let n = jsonl::export(&f, &a.out)?;
     eprintln!("{}: {n} scenarios", a.out.display());
+    Ok(())
+}
+
+fn upgrade(a: Upgrade) -> Result<()> {
+    refuse_same_file(&a.out, [a.file.as_path()])?;
+    let f = open_scenarios(&a.file, rules(a.profile, a.file_preset))?;
+    let records = f.read_all()?;
+    let header = Header {
+        version: scenario_format::FORMAT_VERSION,
+        ..*f.header()
+    };
+    write_scenario_file(&a.out, &header, &records)?;
+    eprintln!(
+        "{}: {} scenarios, format version {} -> {}",
+        a.out.display(),
+        records.len(),
+        f.header().version,
+        header.version
+    );
     Ok(())
 }
 

@@ -506,3 +506,55 @@ fn scenario_file_errors_name_the_file_and_models_must_match() {
     assert_eq!(err.matches("model mismatch").count(), 1, "said once: {err}");
     fails(&["pool", "stats", g], "garbage.pool");
 }
+
+/// Issue 13 item 5: records carry a checksum (format version 3); older files read, and upgrade
+/// record for record.
+#[test]
+fn old_scenario_files_upgrade_and_edited_records_are_named() {
+    let v1 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../host/tests/data/paper-text-v1.val"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    let (up, old_js, new_js) = (p("up.val"), p("old.jsonl"), p("new.jsonl"));
+    let paper = ["--profile", "paper-text"];
+    ok(&[&["scenarios", "upgrade", v1, "--out", &up][..], &paper].concat());
+    let bytes = std::fs::read(&up).unwrap();
+    assert_eq!(
+        u16::from_le_bytes([bytes[8], bytes[9]]),
+        3,
+        "format version"
+    );
+    assert_eq!(bytes.len(), 96 + 2000 * 64);
+    // Record for record the same scenarios and CR.
+    ok(&[&["scenarios", "export", v1, "--out", &old_js][..], &paper].concat());
+    ok(&[&["scenarios", "export", &up, "--out", &new_js][..], &paper].concat());
+    assert_eq!(
+        std::fs::read(&old_js).unwrap(),
+        std::fs::read(&new_js).unwrap()
+    );
+    fails(
+        &[&["scenarios", "upgrade", &up, "--out", &up][..], &paper].concat(),
+        "choose another output path",
+    );
+    // One flipped bit in record 5's hits field: found, and named with its file and record.
+    let mut edited = bytes.clone();
+    edited[96 + 5 * 64 + 10] ^= 1;
+    let bad = p("edited.val");
+    std::fs::write(&bad, &edited).unwrap();
+    for cmd in [
+        &["pool", "stats", &bad][..],
+        &["scenarios", "export", &bad, "--out", &p("x.jsonl")][..],
+    ] {
+        let out = run(&[cmd, &paper].concat());
+        assert_eq!(out.status.code(), Some(1), "{cmd:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!(
+                "validation set {bad}: record 5: checksum mismatch"
+            )),
+            "{cmd:?}: {err}"
+        );
+    }
+}

@@ -41,7 +41,7 @@ fn interrupted_and_resumed_build_is_byte_identical() {
     assert_eq!(build_pool(&b, &part).unwrap().total, 2000);
     truncate(&b, (HEADER_LEN + 1300 * RECORD_LEN + 23) as u64);
     assert!(matches!(
-        ScenarioFile::open(&b),
+        ScenarioFile::open(&b).map_err(FormatError::into_unnamed),
         Err(FormatError::TornRecord {
             records: 1300,
             extra: 23
@@ -55,12 +55,12 @@ fn interrupted_and_resumed_build_is_byte_identical() {
     assert_eq!(build_pool(&b, &opts).unwrap().written, 0);
     let e = build_pool(&b, &BuildOptions::new(ModelKind::PointMass, 5000, 78)).unwrap_err();
     assert!(
-        matches!(e, FormatError::HeaderMismatch { diff, .. } if diff.field == "seed"),
+        matches!(e.unnamed(), FormatError::HeaderMismatch { diff, .. } if diff.field == "seed"),
         "{e}"
     );
     let e = build_pool(&b, &BuildOptions::new(ModelKind::Robot, 5000, 77)).unwrap_err();
     assert!(
-        matches!(e, FormatError::HeaderMismatch { diff, .. } if diff.field == "model"),
+        matches!(e.unnamed(), FormatError::HeaderMismatch { diff, .. } if diff.field == "model"),
         "{e}"
     );
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
@@ -162,7 +162,7 @@ fn reader_rejects_bad_files_with_typed_errors() {
     let write = |bytes: &[u8]| {
         let q = dir.path().join("q.pool");
         std::fs::write(&q, bytes).unwrap();
-        ScenarioFile::open(&q)
+        ScenarioFile::open(&q).map_err(FormatError::into_unnamed)
     };
     let mut bad = good.clone();
     bad[..8].copy_from_slice(b"VEERXXXX");
@@ -195,16 +195,25 @@ fn reader_rejects_bad_files_with_typed_errors() {
     let mut bad = good.clone();
     bad[HEADER_LEN + 8] = 0; // N_obst = 0
     assert!(matches!(
-        write(&bad).unwrap().record(0),
+        write(&bad)
+            .unwrap()
+            .record(0)
+            .map_err(FormatError::into_unnamed),
         Err(FormatError::BadRecord { index: 0, .. })
     ));
     let authors = RiskProfile::Authors;
     let e = ScenarioFile::open_expecting(&p, None, Some(ModelKind::Kvlcc2), authors).unwrap_err();
-    assert!(matches!(e, FormatError::ModelMismatch { .. }), "{e}");
+    assert!(
+        matches!(e.unnamed(), FormatError::ModelMismatch { .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("kvlcc2") && e.to_string().contains("point-mass"));
     // A file is never read under another risk profile than its own.
     let e = ScenarioFile::open_expecting(&p, None, None, RiskProfile::PaperText).unwrap_err();
-    assert!(matches!(e, FormatError::ProfileMismatch { .. }), "{e}");
+    assert!(
+        matches!(e.unnamed(), FormatError::ProfileMismatch { .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("--profile authors"), "{e}");
     let missing = ScenarioFile::open(&dir.path().join("none.pool")).unwrap_err();
     assert!(matches!(missing, FormatError::Io { .. }));

@@ -9,7 +9,7 @@ use veer_core::dynamics::PointMass;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::{collision_risk, Grid};
 use veer_host::model::ModelKind;
-use veer_host::scenario::format::{FileKind, FormatError};
+use veer_host::scenario::format::{FileKind, FormatError, RECORD_DATA_LEN};
 use veer_host::scenario::generator::Generator;
 use veer_host::scenario::pool::ScenarioFile;
 
@@ -40,7 +40,10 @@ fn a_version_1_file_reads_as_paper_text_only() {
     assert_eq!(f.header().profile, RiskProfile::PaperText);
     assert_eq!(f.len(), 2000);
     let e = ScenarioFile::open_expecting(fixture(), kind, model, RiskProfile::Authors).unwrap_err();
-    assert!(matches!(e, FormatError::ProfileMismatch { .. }), "{e}");
+    assert!(
+        matches!(e.unnamed(), FormatError::ProfileMismatch { .. }),
+        "{e}"
+    );
 }
 
 #[test]
@@ -76,9 +79,10 @@ fn paper_text_generator_reproduces_old_pool_records() {
     ];
     let f = ScenarioFile::open(fixture()).unwrap();
     let g = Generator::new(paper_text(), Grid::default(), 1);
+    // The old file's 60-byte records are today's without the checksum.
     for (pool_index, set_index) in pairs {
         assert_eq!(
-            &g.record(pool_index).to_bytes()[..],
+            &g.record(pool_index).to_bytes()[..RECORD_DATA_LEN],
             f.record_bytes(set_index).unwrap(),
             "pool record {pool_index}"
         );

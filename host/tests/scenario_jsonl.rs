@@ -66,8 +66,12 @@ fn import_errors_name_the_line() {
         e.contains(":2:") && e.contains("invalid scenario JSON"),
         "{e}"
     );
+    // Beyond f32: serde_json (float_roundtrip) refuses it rather than rounding it to ∞.
     let e = msg(GOOD.replace("\"speed\":1", "\"speed\":1e39"));
-    assert!(e.contains(":1:") && e.contains("not finite"), "{e}");
+    assert!(
+        e.contains(":1:") && e.contains("number out of range"),
+        "{e}"
+    );
     let e = msg(GOOD.replace("\"speed\":1", "\"speed\":-1"));
     assert!(e.contains(":1:") && e.contains("obstacle speed"), "{e}");
     let e = msg(GOOD.replace("\"x\":0", "\"x\":2"));
@@ -119,7 +123,7 @@ fn writers_refuse_what_readers_refuse() {
         let e = import_text(&GOOD.replace(from, to))
             .unwrap_err()
             .to_string();
-        assert!(e.contains(":1:") && e.contains("out of range"), "{e}");
+        assert!(e.contains(":1:") && e.contains("is beyond ±1e15"), "{e}");
     }
     // Writing: a record with u0 = NaN is refused and nothing is written.
     let dir = tempfile::tempdir().unwrap();
@@ -143,15 +147,24 @@ fn writers_refuse_what_readers_refuse() {
         "{e}"
     );
     assert!(!out.exists());
-    // Export: a file edited to hold u0 = NaN (records carry no checksum) is not exported as
-    // `"u":null`.
+    // Export: a file edited to hold u0 = NaN is refused by the record's checksum, and with the
+    // checksum recomputed, by the scenario's own checks; never exported as `"u":null`.
+    use veer_host::scenario::format::{HEADER_LEN, RECORD_DATA_LEN, RECORD_LEN};
     veer_host::scenario::pool::write_scenario_file(&out, &header, &[good, good]).unwrap();
     let mut bytes = std::fs::read(&out).unwrap();
-    let at = veer_host::scenario::format::HEADER_LEN + veer_host::scenario::format::RECORD_LEN;
+    let at = HEADER_LEN + RECORD_LEN;
     bytes[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     std::fs::write(&out, &bytes).unwrap();
     let js = dir.path().join("v.jsonl");
     let e = jsonl::export(&ScenarioFile::open(&out).unwrap(), &js).unwrap_err();
-    assert!(e.to_string().contains("record 1"), "{e}");
+    assert!(e.to_string().contains("record 1: checksum mismatch"), "{e}");
+    let crc = crc32fast::hash(&bytes[at..at + RECORD_DATA_LEN]);
+    bytes[at + RECORD_DATA_LEN..at + RECORD_LEN].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(&out, &bytes).unwrap();
+    let e = jsonl::export(&ScenarioFile::open(&out).unwrap(), &js).unwrap_err();
+    assert!(
+        e.to_string().contains("record 1: state u is not finite"),
+        "{e}"
+    );
     assert!(!js.exists());
 }

@@ -52,7 +52,7 @@ fn a_header_that_differs_from_the_preset_is_refused_by_name() {
         file(&path, edit);
         let e = ScenarioFile::open_expecting(&path, None, None, authors).unwrap_err();
         assert!(
-            matches!(e, FormatError::PresetMismatch { diff, .. } if diff.field == field),
+            matches!(e.unnamed(), FormatError::PresetMismatch { diff, .. } if diff.field == field),
             "{name}: {e}"
         );
         let msg = e.to_string();
@@ -73,6 +73,9 @@ fn a_header_that_differs_from_the_preset_is_refused_by_name() {
             accept_file_preset: true,
         };
         let e = ScenarioFile::open_expecting(&path, None, None, other).unwrap_err();
-        assert!(matches!(e, FormatError::ProfileMismatch { .. }), "{e}");
+        assert!(
+            matches!(e.unnamed(), FormatError::ProfileMismatch { .. }),
+            "{e}"
+        );
     }
 }

@@ -45,11 +45,14 @@ fn generated_set_is_balanced_valid_and_reproducible() {
     );
 
     let e = ValidationSet::load(&a, ModelKind::PointMass, AUTHORS).unwrap_err();
-    assert!(matches!(e, FormatError::ModelMismatch { .. }), "{e}");
+    assert!(
+        matches!(e.unnamed(), FormatError::ModelMismatch { .. }),
+        "{e}"
+    );
     let pool = dir.path().join("p.pool");
     build_pool(&pool, &BuildOptions::new(ModelKind::Robot, 100, 1)).unwrap();
     let e = ValidationSet::load(&pool, ModelKind::Robot, AUTHORS).unwrap_err();
-    assert!(matches!(e, FormatError::WrongKind { .. }), "{e}");
+    assert!(matches!(e.unnamed(), FormatError::WrongKind { .. }), "{e}");
 }
 
 #[test]
@@ -58,7 +61,7 @@ fn set_from_a_pool_holds_distinct_pool_records() {
     let p = dir.path().join("r.pool");
     build_pool(&p, &BuildOptions::new(ModelKind::Robot, 20_000, 8)).unwrap();
     let pool = ScenarioFile::open(&p).unwrap();
-    let all: Vec<[u8; 60]> = pool
+    let all: Vec<[u8; veer_host::scenario::format::RECORD_LEN]> = pool
         .read_all()
         .unwrap()
         .iter()

@@ -1,7 +1,8 @@
 //! The binary scenario-file format shared by pools and validation sets (docs/formats.md).
 //!
 //! A file is a 96-byte [`Header`] followed by fixed-size little-endian [`Record`]s of
-//! [`RECORD_LEN`] bytes. Record i of a pool is a pure function of (seed, i), see
+//! [`RECORD_LEN`] bytes, each ending in its CRC-32 (format version 3; versions 1 and 2 are read,
+//! with 60-byte records and no checksum). Record i of a pool is a pure function of (seed, i), see
 //! [`super::generator`].
 //!
 //! The header type, its validation and the byte-level encoding are veer-core's
@@ -17,7 +18,7 @@ use veer_core::risk::Grid;
 
 pub use veer_core::scenario_file::{
     Difference, FileError, FileKind, Header, Record, Value, FORMAT_VERSION, HEADER_LEN, MAGIC,
-    MAX_GRID_CELLS, MODEL_NAME_LEN, RECORD_LEN,
+    MAX_GRID_CELLS, MODEL_NAME_LEN, RECORD_DATA_LEN, RECORD_LEN,
 };
 
 /// Everything that can be wrong with a scenario file.
@@ -127,20 +128,34 @@ impl FormatError {
             },
         }
     }
+
+    /// The error without the file [`FormatError::in_file`] named (for matching on its kind).
+    pub fn unnamed(&self) -> &FormatError {
+        match self {
+            FormatError::InFile { inner, .. } => inner,
+            other => other,
+        }
+    }
+
+    /// [`FormatError::unnamed`], by value.
+    pub fn into_unnamed(self) -> FormatError {
+        match self {
+            FormatError::InFile { inner, .. } => *inner,
+            other => other,
+        }
+    }
 }
 
 /// Header errors keep veer-core's type and message; a record error becomes
 /// [`FormatError::BadRecord`], whose message leads with the record's index.
 impl From<FileError> for FormatError {
     fn from(e: FileError) -> Self {
-        match e {
-            FileError::ShortRecord { index, .. }
-            | FileError::ObstacleCount { index, .. }
-            | FileError::Hits { index, .. } => FormatError::BadRecord {
+        match e.record_index() {
+            Some(index) => FormatError::BadRecord {
                 index,
                 reason: e.to_string(),
             },
-            _ => FormatError::File(e),
+            None => FormatError::File(e),
         }
     }
 }
@@ -285,6 +300,7 @@ mod tests {
         // A format-1 file (byte 11 reserved as 0) reads as paper-text.
         let mut v1 = pb;
         v1[8] = 1;
+        v1[76] = 60; // 60-byte records before version 3
         let crc = crc32fast::hash(&v1[..92]);
         v1[92..].copy_from_slice(&crc.to_le_bytes());
         assert_eq!(
@@ -297,8 +313,9 @@ mod tests {
             e,
             FormatError::File(FileError::TruncatedHeader { len: 50 })
         ));
-        let e = FormatError::from(Record::from_bytes(&b[..10], 7, 121).unwrap_err());
-        assert_eq!(e.to_string(), "record 7: 10 bytes, a record has 60");
+        let h = Header::decode(&b).unwrap();
+        let e = FormatError::from(Record::from_bytes(&b[..10], 7, &h).unwrap_err());
+        assert_eq!(e.to_string(), "record 7: 10 bytes, a record has 64");
     }
 
     #[test]

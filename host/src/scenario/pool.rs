@@ -404,8 +404,8 @@ impl ScenarioFile {
         if i >= self.count {
             return None;
         }
-        let at = HEADER_LEN + i as usize * RECORD_LEN;
-        self.map.get(at..at + RECORD_LEN)
+        self.header
+            .record_bytes(&self.map, usize::try_from(i).ok()?)
     }
 
     /// Record `i` (N_obst and hits checked; [`Record::scenario`] checks the rest).
@@ -417,7 +417,7 @@ impl ScenarioFile {
             }
             .in_file(self.header.kind.name(), &self.path)
         })?;
-        Record::from_bytes(b, i, self.header.cells())
+        Record::from_bytes(b, i, &self.header)
             .map_err(|e| FormatError::from(e).in_file(self.header.kind.name(), &self.path))
     }
 
@@ -437,8 +437,8 @@ impl ScenarioFile {
 fn check_layout(bytes: &[u8]) -> Result<(Header, u64), FormatError> {
     let header = Header::decode(bytes)?;
     let body = bytes.len() as u64 - HEADER_LEN as u64;
-    let count = body / RECORD_LEN as u64;
-    let extra = body % RECORD_LEN as u64;
+    let len = header.record_len() as u64;
+    let (count, extra) = (body / len, body % len);
     if extra != 0 {
         return Err(FormatError::TornRecord {
             records: count,
@@ -460,10 +460,10 @@ pub fn read_bytes(bytes: &[u8]) -> Result<(Header, Vec<Record>), FormatError> {
     let (header, count) = check_layout(bytes)?;
     let body = bytes.get(HEADER_LEN..).unwrap_or_default();
     let records = body
-        .chunks_exact(RECORD_LEN)
+        .chunks_exact(header.record_len())
         .take(count as usize)
         .enumerate()
-        .map(|(i, b)| Record::from_bytes(b, i as u64, header.cells()))
+        .map(|(i, b)| Record::from_bytes(b, i as u64, &header))
         .collect::<Result<_, _>>()?;
     Ok((header, records))
 }
@@ -479,7 +479,7 @@ pub fn write_scenario_file(
     // What the readers refuse is never written: each record by the reader's own checks.
     for (i, r) in records.iter().enumerate() {
         let index = i as u64;
-        Record::from_bytes(&r.to_bytes(), index, header.cells())?;
+        Record::from_bytes(&r.to_bytes(), index, header)?;
         r.scenario().map_err(|e| FormatError::BadRecord {
             index,
             reason: e.to_string(),
