@@ -45,6 +45,20 @@ fn main() {
 {"model":"point-mass","agent":{"x":0,"y":0,"psi":0,"u":1.2,"v":0,"r":0.05},"obstacles":[{"x":9,"y":4,"heading":-1.5,"speed":1.2},{"x":20,"y":-3,"heading":2.0,"speed":0.5}],"n_obst":2,"cr":0.5,"cr_hits":4,"cr_cells":9}
 "#,
     );
+    // The first 12 scenarios of the point-mass validation set in the authors' layout, the seven
+    // files' texts joined by NUL bytes (the target's input format).
+    let val = read("point-mass.val");
+    let (header, records) =
+        veer_host::scenario::pool::read_bytes(&val).expect("the shipped validation set");
+    let dir = std::env::temp_dir().join("veer-fuzz-authors-seed");
+    veer_host::scenario::authors::write(&dir, header.model, &records[..12], header.cells())
+        .expect("authors layout written");
+    let texts: Vec<String> = veer_host::scenario::authors::FILES
+        .iter()
+        .map(|f| fs::read_to_string(dir.join(f)).expect("written above"))
+        .collect();
+    put("authors", "point-mass-12", texts.join("\0").as_bytes());
+    fs::remove_dir_all(&dir).expect("temporary directory removed");
     // A small agent, before and after its first updates (replay buffer filled, both moments).
     let hp = Hyperparameters {
         hidden_neurons: 4,

@@ -132,13 +132,32 @@ pub fn import(
     grid: Grid,
     profile: RiskProfile,
 ) -> Result<AuthorsImport, AuthorsError> {
-    let mut columns: Vec<Vec<Vec<f32>>> = Vec::with_capacity(FILES.len());
-    for name in FILES {
+    let mut texts: [String; FILES.len()] = Default::default();
+    for (text, name) in texts.iter_mut().zip(FILES) {
         let path = dir.join(name);
-        let text = std::fs::read_to_string(&path).map_err(|error| AuthorsError::Io {
-            path: path.clone(),
-            error,
-        })?;
+        *text = std::fs::read_to_string(&path).map_err(|error| AuthorsError::Io { path, error })?;
+    }
+    parse(
+        dir,
+        &texts.each_ref().map(String::as_str),
+        model,
+        grid,
+        profile,
+    )
+}
+
+/// [`import`] of the seven files' contents (`texts`, in [`FILES`] order; `dir` only names them in
+/// errors): the parser, apart from the reading.
+pub fn parse(
+    dir: &Path,
+    texts: &[&str; FILES.len()],
+    model: ModelKind,
+    grid: Grid,
+    profile: RiskProfile,
+) -> Result<AuthorsImport, AuthorsError> {
+    let mut columns: Vec<Vec<Vec<f32>>> = Vec::with_capacity(FILES.len());
+    for (name, text) in FILES.into_iter().zip(texts) {
+        let path = dir.join(name);
         let rows = text
             .lines()
             .enumerate()
