@@ -389,6 +389,16 @@ fn model_field(name: &str) -> [u8; MODEL_NAME_LEN] {
     m
 }
 
+/// Bytes per record in format `version`: [`RECORD_LEN`] from version 3 on, [`RECORD_DATA_LEN`]
+/// (no CRC) before.
+const fn record_len_of(version: u16) -> usize {
+    if version >= 3 {
+        RECORD_LEN
+    } else {
+        RECORD_DATA_LEN
+    }
+}
+
 impl Header {
     /// The header of a file of `model` made under the preset `p` (its Δt, t_lim, R_coll, ranges
     /// and profile) with `grid`.
@@ -422,16 +432,12 @@ impl Header {
     /// Bytes per record in this file's version: [`RECORD_LEN`] from version 3 on, with a
     /// CRC-32; [`RECORD_DATA_LEN`] before, without.
     pub fn record_len(&self) -> usize {
-        if self.has_record_checksums() {
-            RECORD_LEN
-        } else {
-            RECORD_DATA_LEN
-        }
+        record_len_of(self.version)
     }
 
     /// Whether the records carry a CRC-32 (version 3 on).
     pub fn has_record_checksums(&self) -> bool {
-        self.version >= 3
+        self.record_len() == RECORD_LEN
     }
 
     /// The bytes of record `i` of `file` (the whole file, header included), if it holds them
@@ -545,11 +551,7 @@ impl Header {
         let profile =
             RiskProfile::from_code(profile).ok_or(FileError::UnknownProfile { found: profile })?;
         let record_len = u16_at(b, 76);
-        let expected = if version >= 3 {
-            RECORD_LEN
-        } else {
-            RECORD_DATA_LEN
-        } as u16;
+        let expected = record_len_of(version) as u16;
         if record_len != expected {
             return Err(FileError::RecordSize {
                 found: record_len,

@@ -86,14 +86,20 @@ pub struct KernelRates {
     pub weight_grad: f64,
 }
 
-/// The best rate of `macs`-multiply-add calls of `f` over 7 batches of ≈ 20 ms, GMAC/s.
-fn best_rate(macs: f64, mut f: impl FnMut()) -> f64 {
+/// How many calls of `f` take ≈ 20 ms (one timed batch).
+fn calls_per_batch(mut f: impl FnMut()) -> u64 {
     let t0 = Instant::now();
     let mut calls = 0u64;
     while t0.elapsed().as_secs_f64() < 0.02 {
         f();
         calls += 1;
     }
+    calls
+}
+
+/// The best rate of `macs`-multiply-add calls of `f` over 7 batches of ≈ 20 ms, GMAC/s.
+fn best_rate(macs: f64, mut f: impl FnMut()) -> f64 {
+    let calls = calls_per_batch(&mut f);
     (0..7)
         .map(|_| {
             let t = Instant::now();
@@ -108,12 +114,7 @@ fn best_rate(macs: f64, mut f: impl FnMut()) -> f64 {
 /// [`best_rate`] with `f` on two threads at once (started together at a barrier), the sum of
 /// both threads' multiply-adds over the slower thread's time.
 fn best_rate_two_threads(macs: f64, f: impl Fn() + Sync) -> f64 {
-    let t0 = Instant::now();
-    let mut calls = 0u64;
-    while t0.elapsed().as_secs_f64() < 0.02 {
-        f();
-        calls += 1;
-    }
+    let calls = calls_per_batch(&f);
     let barrier = std::sync::Barrier::new(2);
     let timed = || {
         barrier.wait();

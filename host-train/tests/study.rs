@@ -272,15 +272,16 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     let exe = env!("CARGO_BIN_EXE_veer-train");
     let study = Study::load(&file, None).unwrap();
     let first = study.run_dir(&study.runs[0]).join("checkpoint.bin");
+    let run = [
+        "study",
+        "run",
+        file.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--quiet",
+    ];
     let mut child = std::process::Command::new(exe)
-        .args([
-            "study",
-            "run",
-            file.to_str().unwrap(),
-            "--jobs",
-            "2",
-            "--quiet",
-        ])
+        .args(run)
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -295,17 +296,7 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
         study.runs.iter().any(|r| study.state(r) != RunState::Done),
         "the kill came after the end"
     );
-    let again = std::process::Command::new(exe)
-        .args([
-            "study",
-            "run",
-            file.to_str().unwrap(),
-            "--jobs",
-            "2",
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let again = std::process::Command::new(exe).args(run).output().unwrap();
     assert!(
         again.status.success(),
         "{}",
