@@ -16,7 +16,8 @@
 //! - [`study`]: a grid of runs as one file, run locally or as a Slurm job array, and its report.
 
 // `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection, and MXCSR for
-// flushing subnormals); one SAFETY comment per block.
+// flushing subnormals) and `td3::pair` (handing a borrowed closure to the update's second
+// thread); one SAFETY comment per block.
 #![deny(unsafe_code)]
 
 pub mod baseline;

@@ -106,6 +106,43 @@ fn two_threads_give_the_bits_of_one() {
 }
 
 #[test]
+fn clones_sharing_the_second_thread_update_at_once_with_the_bits_of_one_thread() {
+    // A clone shares the agent's worker thread (one update at a time): two clones trained
+    // concurrently on two OS threads must each still get the bits of a one-thread twin.
+    let hp = Hyperparameters {
+        warmup_steps: 50,
+        replay_size: 300,
+        ..Hyperparameters::default()
+    };
+    let mut two = Td3::new(20, hp.clone(), 5).unwrap();
+    two.set_threads(2).unwrap();
+    let mut other = two.clone();
+    assert_eq!(other.threads(), 2);
+    let [mut one_a, mut one_b] = [
+        Td3::new(20, hp.clone(), 5).unwrap(),
+        Td3::new(20, hp, 5).unwrap(),
+    ];
+    let (sa, sb) = std::thread::scope(|s| {
+        let a = s.spawn(|| {
+            let mut st = vec![0.1; 20];
+            run(&mut two, 300, &mut st, 0);
+            checkpoint(&two)
+        });
+        let b = s.spawn(|| {
+            let mut st = vec![-0.3; 20];
+            run(&mut other, 300, &mut st, 0);
+            checkpoint(&other)
+        });
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    run(&mut one_a, 300, &mut vec![0.1; 20], 0);
+    run(&mut one_b, 300, &mut vec![-0.3; 20], 0);
+    assert_eq!(sa, checkpoint(&one_a));
+    assert_eq!(sb, checkpoint(&one_b));
+    assert_ne!(sa, sb);
+}
+
+#[test]
 fn train_save_load_train_is_bit_identical_to_training_straight() {
     // 400 + 300 steps: past the warm-up, past the replay capacity (300: the ring wraps), odd
     // and even update counts around the save.

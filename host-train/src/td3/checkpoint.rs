@@ -346,7 +346,7 @@ impl Td3 {
             updates,
             hp,
             qat: None,
-            pool: None,
+            pair: None,
         })
     }
 }

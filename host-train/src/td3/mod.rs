@@ -19,21 +19,24 @@
 
 pub mod adam;
 pub mod checkpoint;
-// The crate's one exception to `deny(unsafe_code)`: AVX2+FMA intrinsics (lib.rs).
+// The exceptions to `deny(unsafe_code)` (lib.rs): AVX2+FMA intrinsics, the pair's job hand-off.
 #[allow(unsafe_code)]
 pub mod kernels;
 pub mod mlp;
+#[allow(unsafe_code)]
+mod pair;
 pub mod replay;
 
 use adam::{Adam, AdamConfig, Soft};
 use kernels::{FlushSubnormals, Isa};
 use mlp::{Acts, BackWs, InputGrad, Learn, Mlp, Mode};
+use pair::Pair;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use replay::{Batch, Replay};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Action dimensions: (a_u, a_r).
 pub const ACTION_DIM: usize = 2;
@@ -198,7 +201,7 @@ pub enum Td3Error {
     /// veer-core rejected a value (the exported weights, an environment step).
     Core(veer_core::Error),
     /// The update's worker threads could not be started.
-    Threads(rayon::ThreadPoolBuildError),
+    Threads(std::io::Error),
 }
 
 impl fmt::Display for Td3Error {
@@ -318,22 +321,22 @@ pub struct Td3 {
     work: Work,
     /// Quantization-aware training, when on (see [`Td3::set_quantization_aware`]).
     qat: Option<Qat>,
-    /// Two worker threads for the twin critics (see [`Td3::set_threads`]); none: one thread.
-    pool: Option<Arc<rayon::ThreadPool>>,
+    /// The second thread for the twin critics (see [`Td3::set_threads`]); none: one thread.
+    /// Clones share it, one update at a time.
+    pair: Option<Arc<Mutex<Pair>>>,
 }
 
-/// Runs `a` and `b`: on two threads when `par` (the caller runs inside the agent's pool), else
-/// one after the other. Each touches only its own critic's buffers, and the arithmetic of each
-/// does not depend on the thread, so the bits are the same either way.
-fn both<RA: Send, RB: Send>(
-    par: bool,
-    a: impl FnOnce() -> RA + Send,
+/// Runs `a` and `b`: `a` here and `b` on the pair's worker when there is one, else one after
+/// the other. Each touches only its own critic's buffers, and the arithmetic of each does not
+/// depend on the thread, so the bits are the same either way.
+fn both<RA, RB: Send>(
+    pair: Option<&mut Pair>,
+    a: impl FnOnce() -> RA,
     b: impl FnOnce() -> RB + Send,
 ) -> (RA, RB) {
-    if par {
-        rayon::join(a, b)
-    } else {
-        (a(), b())
+    match pair {
+        Some(pair) => pair.join(a, b),
+        None => (a(), b()),
     }
 }
 
@@ -406,7 +409,7 @@ impl Td3 {
             critic,
             hp,
             qat: None,
-            pool: None,
+            pair: None,
         })
     }
 
@@ -421,19 +424,15 @@ impl Td3 {
     }
 
     /// Runs the update on `threads` threads: 1 (this one) or 2 (the twin critics' target
-    /// forwards and their forward, backward and Adam halves in parallel, on a private pool whose
-    /// threads flush subnormals). Bit-identical results for either; not stored in checkpoints.
+    /// forwards and their forward, backward and Adam halves in parallel: this thread and one
+    /// spinning worker that flushes subnormals, `td3/pair.rs`). Bit-identical results for
+    /// either; not stored in checkpoints.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), Td3Error> {
-        self.pool = match threads {
+        self.pair = match threads {
             1 => None,
-            2 => Some(Arc::new(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(2)
-                    .thread_name(|i| format!("td3-critic-{i}"))
-                    .start_handler(|_| FlushSubnormals::forever())
-                    .build()
-                    .map_err(Td3Error::Threads)?,
-            )),
+            2 => Some(Arc::new(Mutex::new(
+                Pair::new("td3-critic").map_err(Td3Error::Threads)?,
+            ))),
             _ => return Err(Td3Error::InvalidHyperparameter(
                 "threads must be 1 or 2 (the update has two independent halves, the twin critics)",
             )),
@@ -443,7 +442,7 @@ impl Td3 {
 
     /// Threads the update runs on (1 or 2).
     pub fn threads(&self) -> usize {
-        if self.pool.is_some() {
+        if self.pair.is_some() {
             2
         } else {
             1
@@ -568,16 +567,21 @@ impl Td3 {
     /// the actor step and the soft target updates. `None` (nothing done) until the buffer holds
     /// one batch.
     pub fn update(&mut self) -> Option<Losses> {
-        // The pool's threads flush subnormals for good; this thread for the update.
+        // The pair's worker flushes subnormals for good; this thread for the update.
         let _flush = FlushSubnormals::new();
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| self.update_on(true)),
-            None => self.update_on(false),
+        match self.pair.clone() {
+            Some(pair) => {
+                // Poisoned only if an earlier update panicked; the pair itself is intact then
+                // (`Pair::join` returns only after its worker has stopped).
+                let mut pair = pair.lock().unwrap_or_else(|p| p.into_inner());
+                self.update_on(Some(&mut *pair))
+            }
+            None => self.update_on(None),
         }
     }
 
-    /// [`Td3::update`], the twin critics' halves on two threads when `par`.
-    fn update_on(&mut self, par: bool) -> Option<Losses> {
+    /// [`Td3::update`], the twin critics' halves on the pair's two threads when there is one.
+    fn update_on(&mut self, mut pair: Option<&mut Pair>) -> Option<Losses> {
         let n = self.hp.batch_size;
         if self.replay.len() < n {
             return None;
@@ -619,7 +623,7 @@ impl Td3 {
         let x2 = &w.x2;
         let (c1, c2) = (&mut w.c1, &mut w.c2);
         both(
-            par,
+            pair.as_deref_mut(),
             || critic.forward(isa, t1, x2, c1),
             || critic.forward(isa, t2, x2, c2),
         );
@@ -668,7 +672,7 @@ impl Td3 {
         };
         let (c1, c2) = (&mut w.c1, &mut w.c2);
         let (l1, l2) = both(
-            par,
+            pair,
             || train(c1, p1, m1, v1, tg1, dq1, ws1),
             || train(c2, p2, m2, v2, tg2, dq2, ws2),
         );
