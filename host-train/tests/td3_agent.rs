@@ -94,10 +94,17 @@ fn two_threads_give_the_bits_of_one() {
     run(&mut two, 401, &mut s2, 0);
     assert!(one.updates() > 300);
     assert_eq!(checkpoint(&one), checkpoint(&two));
+    // Quantization-aware training (the actor's gradient stored, not fused into Adam).
+    one.set_quantization_aware(true);
+    two.set_quantization_aware(true);
+    run(&mut one, 40, &mut s1, 401);
+    run(&mut two, 40, &mut s2, 401);
+    assert_eq!(checkpoint(&one), checkpoint(&two));
+    assert_eq!(bits(&one.actor_params()), bits(&two.actor_params()));
     // Back to one thread mid-run: still the same bits.
     two.set_threads(1).unwrap();
-    run(&mut one, 10, &mut s1, 401);
-    run(&mut two, 10, &mut s2, 401);
+    run(&mut one, 10, &mut s1, 441);
+    run(&mut two, 10, &mut s2, 441);
     assert_eq!(checkpoint(&one), checkpoint(&two));
     assert!(matches!(
         two.set_threads(3),
