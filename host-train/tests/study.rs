@@ -212,7 +212,12 @@ fn report_gives_the_seeds_mean_and_interval() {
         &file,
         "name = \"syn\"\n[base]\nmodel = \"point-mass\"\nsteps = 100\nvalidate_every = 50\n\
          [axes]\ncr_dist = [\"uniform\", \"mu1-s0.2\"]\nseed = \"1..=3\"\n\
-         [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n",
+         [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n\
+         [[claim]]\ntext = \"mu1 beats uniform\"\na = { cr_dist = \"mu1-s0.2\" }\n\
+         b = { cr_dist = \"uniform\" }\n\
+         [[claim]]\ntext = \"uniform above 0.4\"\na = { cr_dist = \"uniform\" }\nabove = 0.4\n\
+         [[claim]]\ntext = \"uniform above 0.5\"\na = { cr_dist = \"uniform\" }\nabove = 0.5\n\
+         [[claim]]\ntext = \"uniform above 0.95\"\na = { cr_dist = \"uniform\" }\nabove = 0.95\n",
     )
     .unwrap();
     let study = Study::load(&file, None).unwrap();
@@ -261,6 +266,44 @@ fn report_gives_the_seeds_mean_and_interval() {
     }
     let index = std::fs::read_to_string(study.dir.join("report/README.md")).unwrap();
     assert!(index.contains("5 of 6 runs finished") && index.contains(&study.runs[5].id));
+
+    // The claims. mu1 − uniform: 0.2, Welch's se² = 0.01/3 + 0 and df = 2, so 0.2 ± 4.303·√(0.01/3)
+    // = [−0.048, +0.448]: spans 0. Uniform's mean 0.7 ± 0.248: above 0.4, not above 0.95, and
+    // 0.5 inside the interval.
+    let claims = std::fs::read_to_string(study.dir.join("report/claims.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = claims
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let verdicts: Vec<&str> = rows.iter().map(|r| r[10]).collect();
+    assert_eq!(
+        verdicts,
+        [
+            "inconclusive",
+            "reproduced",
+            "inconclusive",
+            "not reproduced"
+        ],
+        "{claims}"
+    );
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    let half = 4.302_653 * (0.01f64 / 3.0).sqrt();
+    assert!((num(rows[0][7]) - (0.2 - half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][8]) - (0.2 + half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][9]) - 2.0).abs() < 1e-9, "{claims}");
+    assert_eq!((rows[0][2], rows[0][4]), ("2", "3"));
+    assert!(index.contains("| mu1 beats uniform |"), "{index}");
+
+    // A claim naming a value the grid lacks is refused when the file loads.
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(
+        &file,
+        text.replace("b = { cr_dist = \"uniform\" }", "b = { cr_dist = \"mu2\" }"),
+    )
+    .unwrap();
+    let err = format!("{:#}", Study::load(&file, None).unwrap_err());
+    assert!(err.contains("has no value \"mu2\""), "{err}");
 }
 
 #[test]
@@ -333,6 +376,12 @@ fn the_shipped_study_files_hold_the_papers_grids() {
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
+        // The paper's claims (issue 15's list), checked by the report.
+        let claims = [("main", 6), ("bins", 2), ("models", 4)]
+            .iter()
+            .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
+            .map_or(0, |c| c.1);
+        assert_eq!(s.claims.len(), claims, "{file}");
         for r in &s.runs {
             assert!(
                 r.config.validation.is_file(),

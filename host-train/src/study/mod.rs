@@ -26,6 +26,11 @@
 //! [[eval]]                          # evaluations of every final actor, besides the noiseless one
 //! noise = "multiplicative"
 //! sigma = "0:0.3:0.05"
+//!
+//! [[claim]]                         # a statement the report checks, with a CI and a verdict
+//! text = "uniform beats mu1-s0.2"   # (see [`claims`])
+//! a = { cr_dist = "uniform" }
+//! b = { cr_dist = "mu1-s0.2" }
 //! ```
 //! An axis may be any key of the run configuration, `td3.*` included (`[axes.td3] tau = [...]`).
 //! Settings a run's environment does not use are dropped from it: a `baseline` run has no CR
@@ -47,6 +52,7 @@
 //!
 //! Paths in the file are relative to the file; the runs' `config.toml` hold them absolute.
 
+pub mod claims;
 pub mod cli;
 pub mod local;
 pub mod report;
@@ -78,6 +84,8 @@ pub struct Study {
     pub inputs: BTreeMap<ModelKind, Inputs>,
     /// The noise evaluations of every final actor.
     pub noise: Vec<NoiseEval>,
+    /// The paper's statements the report checks ([`claims`]).
+    pub claims: Vec<claims::Claim>,
 }
 
 /// One run of the grid.
@@ -193,6 +201,8 @@ struct StudyFile {
     inputs: BTreeMap<String, InputsFile>,
     #[serde(default)]
     eval: Vec<EvalFile>,
+    #[serde(default)]
+    claim: Vec<claims::ClaimFile>,
 }
 
 #[derive(Deserialize)]
@@ -330,14 +340,29 @@ impl Study {
                 runs.push(run);
             }
         }
+        let axes: Vec<String> = axes.into_iter().map(|(k, _)| k).collect();
+        let labels = |i: usize| -> Vec<String> {
+            let mut v: Vec<String> = runs.iter().map(|r| r.labels[i].clone()).collect();
+            v.dedup();
+            v.sort();
+            v.dedup();
+            v
+        };
+        let claims = f
+            .claim
+            .iter()
+            .enumerate()
+            .map(|(i, c)| claims::parse(c, i, &file, &axes, &labels, &noise))
+            .collect::<Result<Vec<_>>>()?;
         Ok(Study {
             name: name.clone(),
             file,
             dir,
-            axes: axes.into_iter().map(|(k, _)| k).collect(),
+            axes,
             runs,
             inputs,
             noise,
+            claims,
         })
     }
 

@@ -9,6 +9,8 @@
 //! - `final-success.png`: a boxplot of the final success per configuration (the paper's bin
 //!   figure);
 //! - `noise-<model>.png` for each noise evaluation: mean success against σ per configuration;
+//! - `claims.md`, `claims.csv`: the study's `[[claim]]`s, each with its 95 % interval and
+//!   verdict ([`super::claims`]);
 //! - `README.md`: what is there and which runs are missing.
 //!
 //! The interval is Student's t: mean ± t₀.₉₇₅,ₙ₋₁ · s/√n (s the sample standard deviation), left
@@ -161,7 +163,7 @@ fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Ve
     Ok(vec![c, m])
 }
 
-fn csv_field(s: &str) -> String {
+pub(super) fn csv_field(s: &str) -> String {
     if s.contains([',', '"']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
@@ -169,7 +171,7 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn put(path: &Path, text: &str) -> Result<()> {
+pub(super) fn put(path: &Path, text: &str) -> Result<()> {
     veer_host::output::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))
         .map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -396,6 +398,13 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     md += "## Final validation success per configuration (mean ± 95 % CI over seeds)\n\n";
     md += &std::fs::read_to_string(dir.join("configs.md"))?;
+    if !study.claims.is_empty() {
+        let checked = super::claims::check(study)?;
+        let written = super::claims::write(&checked, &dir)?;
+        md += "\n## The paper's claims (95 % CI; the unit is the run)\n\n";
+        md += &std::fs::read_to_string(&written[0])?;
+        files.extend(written);
+    }
     for f in &files {
         if f.extension().is_some_and(|e| e == "png") {
             let name = f.file_name().unwrap_or_default().to_string_lossy();
