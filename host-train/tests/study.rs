@@ -339,12 +339,31 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
         study.runs.iter().any(|r| study.state(r) != RunState::Done),
         "the kill came after the end"
     );
-    let again = std::process::Command::new(exe).args(run).output().unwrap();
+    let left = study
+        .runs
+        .iter()
+        .filter(|r| study.state(r) != RunState::Done)
+        .count();
+    // Without --quiet, into a pipe (no terminal for the bar): a line per finished run.
+    let again = std::process::Command::new(exe)
+        .args(&run[..5])
+        .output()
+        .unwrap();
     assert!(
         again.status.success(),
         "{}",
         String::from_utf8_lossy(&again.stderr)
     );
+    let log = String::from_utf8_lossy(&again.stdout);
+    let finished = log
+        .lines()
+        .filter(|l| {
+            l.starts_with("run ")
+                && l.contains(" finished (")
+                && l.contains("final validation success ")
+        })
+        .count();
+    assert_eq!(finished, left, "{log}");
     let unbroken = Study::load(&file, Some(&tmp.path().join("unbroken"))).unwrap();
     let all: Vec<_> = unbroken.runs.iter().collect();
     run_all(&unbroken, &all, 2, &AtomicBool::new(false), false).unwrap();

@@ -168,7 +168,9 @@ pub struct RunAll {
 
 /// Runs every unfinished run of `runs`, `jobs` at a time (one thread each), until all are done
 /// or `stop` is set (the running ones then checkpoint). A failing run does not stop the others.
-/// `progress` draws one bar over the whole study: runs done, steps/s, ETA.
+/// `progress` draws one bar over the whole study: runs done, steps/s, ETA; when standard error
+/// is not a terminal (a batch log, `nohup`), it prints a line per finished run and the bar's
+/// text once a minute instead.
 pub fn run_all(
     study: &Study,
     runs: &[&Run],
@@ -210,6 +212,14 @@ pub fn run_all(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    // A line (to stdout, so it lands in the log) only where the bar cannot show; a closed stdout
+    // just drops it.
+    let lines = progress && !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let line = |args: std::fmt::Arguments<'_>| {
+        if lines {
+            let _ = veer_host::output::stdout(format_args!("{args}\n"));
+        }
+    };
     let t0 = Instant::now();
     let all_done = AtomicBool::new(false);
     std::thread::scope(|s| {
@@ -226,7 +236,14 @@ pub fn run_all(
                     let mut r = result.lock().unwrap_or_else(|e| e.into_inner());
                     match outcome {
                         Ok(Ended::Finished) => {
-                            finished.fetch_add(1, Ordering::SeqCst);
+                            let k = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                            let success = super::read_outcome(&study.run_dir(run))
+                                .map_or(f64::NAN, |o| o.final_eval.success);
+                            line(format_args!(
+                                "run {} finished ({k}/{}): final validation success {success:.4}",
+                                run.id,
+                                runs.len()
+                            ));
                             r.finished.push(run.id.clone());
                         }
                         Ok(Ended::Interrupted) => r.interrupted.push(run.id.clone()),
@@ -236,6 +253,7 @@ pub fn run_all(
             })
             .collect();
         s.spawn(|| {
+            let mut last_line = Instant::now();
             while !all_done.load(Ordering::SeqCst) {
                 let now: u64 = counters.iter().map(|c| c.load(Ordering::Relaxed)).sum();
                 let secs = t0.elapsed().as_secs_f64().max(1e-3);
@@ -251,12 +269,20 @@ pub fn run_all(
                 } else {
                     "ETA –".into()
                 };
-                bar.set_position(done_steps + now);
-                bar.set_message(format!(
+                let msg = format!(
                     "runs {}/{} · {rate:.0} steps/s · {eta}",
                     finished.load(Ordering::SeqCst),
                     runs.len()
-                ));
+                );
+                if last_line.elapsed().as_secs() >= 60 {
+                    line(format_args!(
+                        "{}/{total_steps} steps · {msg}",
+                        done_steps + now
+                    ));
+                    last_line = Instant::now();
+                }
+                bar.set_position(done_steps + now);
+                bar.set_message(msg);
                 std::thread::sleep(std::time::Duration::from_millis(250));
             }
         });
