@@ -420,3 +420,54 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         }
     }
 }
+
+#[test]
+fn select_picks_runs_by_axis_labels_and_names_typos() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name = \"sel\"\n[base]\nmodel = \"point-mass\"\nsteps = 100\n\
+         [axes]\nenv = [\"scenarios\", \"baseline\"]\ncr_dist = [\"uniform\", \"mu1-s0.2\"]\n\
+         seed = \"1..=3\"\n[inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n",
+    )
+    .unwrap();
+    let study = Study::load(&file, None).unwrap();
+    assert_eq!(study.runs.len(), 2 * 3 + 3);
+    let pick = |f: &[(&str, &[&str])]| -> Vec<String> {
+        let f: Vec<(String, Vec<String>)> = f
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.iter().map(|s| s.to_string()).collect()))
+            .collect();
+        study
+            .select(&f)
+            .unwrap()
+            .iter()
+            .map(|r| r.id.clone())
+            .collect()
+    };
+    // Seed 1 of every configuration, the baseline's included (its cr_dist label is "-").
+    let first = pick(&[("seed", &["1"])]);
+    assert_eq!(first.len(), 3);
+    assert!(first.iter().all(|id| id.contains("-s1-")), "{first:?}");
+    assert_eq!(pick(&[("env", &["baseline"])]).len(), 3);
+    let two = pick(&[("cr_dist", &["uniform", "mu1-s0.2"]), ("seed", &["2", "3"])]);
+    assert_eq!(two.len(), 4);
+    assert_eq!(pick(&[]).len(), study.runs.len());
+    // In grid order.
+    let all: Vec<String> = study.runs.iter().map(|r| r.id.clone()).collect();
+    let pos: Vec<usize> = two
+        .iter()
+        .map(|id| all.iter().position(|a| a == id).unwrap())
+        .collect();
+    assert!(pos.windows(2).all(|w| w[0] < w[1]), "{pos:?}");
+    for (k, v, says) in [
+        ("crdist", "uniform", "is not an axis"),
+        ("cr_dist", "mu2", "has no value \"mu2\""),
+    ] {
+        let e = study
+            .select(&[(k.to_string(), vec![v.to_string()])])
+            .unwrap_err();
+        assert!(format!("{e:#}").contains(says), "{e:#}");
+    }
+}

@@ -364,20 +364,9 @@ fn scores(this: &Study, g: &Group, metric: &Metric) -> Result<Vec<f64>> {
         }
         None => this,
     };
-    let mut cols = Vec::new();
-    for (key, values) in &g.filter {
-        let i = study.axes.iter().position(|a| a == key).with_context(|| {
-            format!(
-                "{}: `{key}` is not an axis of the study",
-                study.file.display()
-            )
-        })?;
-        cols.push((i, values));
-    }
     Ok(study
-        .runs
-        .iter()
-        .filter(|r| cols.iter().all(|(i, vs)| vs.contains(&r.labels[*i])))
+        .select(&g.filter)?
+        .into_iter()
         .filter(|r| study.state(r) == RunState::Done)
         .filter_map(|r| read_outcome(&study.run_dir(r)))
         .filter_map(|o| metric.of(&o))

@@ -62,9 +62,25 @@ pub struct RunArgs {
     /// Runs at a time, one core each [default: the cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// Only the runs whose AXIS label is one of the values, e.g. `--only seed=1` (a first pass
+    /// over every configuration) or `--only cr_dist=mu1-s0.2,uniform`; repeat for several axes
+    /// (all must match).
+    #[arg(long, value_name = "AXIS=V[,V…]", value_parser = parse_only)]
+    only: Vec<(String, Vec<String>)>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+fn parse_only(s: &str) -> std::result::Result<(String, Vec<String>), String> {
+    let (key, values) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected AXIS=VALUE[,VALUE…]"))?;
+    let values: Vec<String> = values.split(',').map(str::to_owned).collect();
+    if key.is_empty() || values.iter().any(String::is_empty) {
+        return Err(format!("{s:?}: expected AXIS=VALUE[,VALUE…]"));
+    }
+    Ok((key.to_owned(), values))
 }
 
 /// `study task`.
@@ -260,11 +276,12 @@ fn run_local(a: RunArgs) -> Result<()> {
     if jobs == 0 || jobs > 4 * cores {
         bail!("--jobs {jobs}: give 1 to {} (4 per core)", 4 * cores);
     }
+    // A wrong --only fails before the pools are built.
+    let runs = study.select(&a.only)?;
     for p in local::prepare(&study, !a.quiet)? {
         eprintln!("built {}", p.display());
     }
     let stop = stop_flag()?;
-    let runs: Vec<_> = study.runs.iter().collect();
     let r = local::run_all(&study, &runs, jobs, &stop, !a.quiet)?;
     let done = study
         .runs

@@ -407,6 +407,34 @@ impl Study {
                 .all(|(p, (k, v))| p.kind == k && p.value == v)
     }
 
+    /// The runs whose label on each filtered axis is one of its values, in grid order. An axis
+    /// or a value the grid lacks is an error (a typo would otherwise select nothing).
+    pub fn select(&self, filter: &[(String, Vec<String>)]) -> Result<Vec<&Run>> {
+        let mut cols = Vec::with_capacity(filter.len());
+        for (key, values) in filter {
+            let i = self.axes.iter().position(|a| a == key).with_context(|| {
+                format!(
+                    "{}: `{key}` is not an axis ({})",
+                    self.file.display(),
+                    self.axes.join(", ")
+                )
+            })?;
+            for v in values {
+                ensure!(
+                    self.runs.iter().any(|r| &r.labels[i] == v),
+                    "{}: axis `{key}` has no value {v:?}",
+                    self.file.display()
+                );
+            }
+            cols.push((i, values));
+        }
+        Ok(self
+            .runs
+            .iter()
+            .filter(|r| cols.iter().all(|(i, vs)| vs.contains(&r.labels[*i])))
+            .collect())
+    }
+
     /// The run with this id.
     pub fn run(&self, id: &str) -> Result<&Run> {
         self.runs
