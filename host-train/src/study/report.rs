@@ -5,7 +5,8 @@
 //!   success mean ± 95 % confidence interval over the seeds, overall and per N_obst;
 //! - `by-<axis>.csv`, `by-<axis>.md`: the same grouped by one axis, over all the others;
 //! - `learning-curves.png`: validation success against steps per configuration, the mean over
-//!   seeds with a band of ± the 95 % interval (the paper's training plot);
+//!   seeds with a band of ± the 95 % interval (the paper's training plot; lines only beyond 8
+//!   configurations, where the bands would hide each other);
 //! - `final-success.png`: a boxplot of the final success per configuration (the paper's bin
 //!   figure);
 //! - `noise-<model>.png` for each noise evaluation: mean success against σ per configuration;
@@ -255,11 +256,19 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     let mut files = vec![dir.join("runs.csv")];
     put(&files[0], &runs_csv)?;
+    // A figure's label for a configuration: its axis values, short enough for a boxplot's
+    // column. The paper's method needs no word (`scenarios`), and a baseline run's unused axes
+    // (`-`) say nothing, so "mu1-s0.2 1/2/4" and "baseline".
     let label_of = |labels: &[String]| -> String {
-        if labels.is_empty() {
+        let words: Vec<&str> = labels
+            .iter()
+            .map(String::as_str)
+            .filter(|l| *l != "-" && *l != "scenarios")
+            .collect();
+        if words.is_empty() {
             study.name.clone()
         } else {
-            labels.join(" ")
+            words.join(" ")
         }
     };
 
@@ -284,6 +293,10 @@ pub fn write(study: &Study) -> Result<Written> {
     // Figures.
     let mut bands = Vec::new();
     let mut boxes = Vec::new();
+    // Beyond this many configurations the bands hide each other: lines only (the intervals
+    // are in the tables).
+    const MAX_BANDS: usize = 8;
+    let banded = group(&done, config_of).len() <= MAX_BANDS;
     for (key, outcomes) in group(&done, config_of) {
         let members: Vec<&Run> = done
             .iter()
@@ -312,7 +325,11 @@ pub fn write(study: &Study) -> Result<Written> {
                     .filter_map(|c| c.iter().find(|p| p.0 == s).map(|p| p.1))
                     .collect();
                 let m = MeanCi::of(&at);
-                let w = if m.ci95.is_nan() { 0.0 } else { m.ci95 };
+                let w = if m.ci95.is_nan() || !banded {
+                    0.0
+                } else {
+                    m.ci95
+                };
                 (s, m.mean, (m.mean - w).max(0.0), (m.mean + w).min(1.0))
             })
             .collect();
@@ -330,8 +347,9 @@ pub fn write(study: &Study) -> Result<Written> {
         plot::learning_bands(
             &p,
             &format!(
-                "{}: validation success, mean over seeds ± 95 % CI",
-                study.name
+                "{}: validation success, mean over seeds{}",
+                study.name,
+                if banded { " ± 95 % CI" } else { "" }
             ),
             &bands,
         )?;
