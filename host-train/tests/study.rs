@@ -276,7 +276,9 @@ fn report_gives_the_seeds_mean_and_interval() {
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    let verdicts: Vec<&str> = rows.iter().map(|r| r[10]).collect();
+    let verdicts: Vec<&str> = rows.iter().map(|r| r[11]).collect();
+    let against: Vec<&str> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(against, ["group", "above 0.4", "above 0.5", "above 0.95"]);
     assert_eq!(
         verdicts,
         [
@@ -289,10 +291,10 @@ fn report_gives_the_seeds_mean_and_interval() {
     );
     let num = |s: &str| s.parse::<f64>().unwrap();
     let half = 4.302_653 * (0.01f64 / 3.0).sqrt();
-    assert!((num(rows[0][7]) - (0.2 - half)).abs() < 1e-5, "{claims}");
-    assert!((num(rows[0][8]) - (0.2 + half)).abs() < 1e-5, "{claims}");
-    assert!((num(rows[0][9]) - 2.0).abs() < 1e-9, "{claims}");
-    assert_eq!((rows[0][2], rows[0][4]), ("2", "3"));
+    assert!((num(rows[0][8]) - (0.2 - half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][9]) - (0.2 + half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][10]) - 2.0).abs() < 1e-9, "{claims}");
+    assert_eq!((rows[0][3], rows[0][5]), ("2", "3"));
     assert!(index.contains("| mu1 beats uniform |"), "{index}");
 
     // A claim naming a value the grid lacks is refused when the file loads.

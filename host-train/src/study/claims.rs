@@ -440,7 +440,8 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
         "| claim | paper | metric | a | against | a − b or a (95 % CI) | verdict |\n\
          |---|---|---|---|---|---|---|\n",
     );
-    let mut csv = String::from("claim,metric,n_a,mean_a,n_b,mean_b,estimate,lo,hi,df,verdict\n");
+    let mut csv =
+        String::from("claim,metric,against,n_a,mean_a,n_b,mean_b,estimate,lo,hi,df,verdict\n");
     for c in checked {
         let against = match &c.claim.against {
             Against::Group(g) => format!("{}: {}", describe(g), mean_text(&c.b)),
@@ -480,11 +481,16 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
             .map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |i| {
                 (i.estimate, i.lo, i.hi, i.df)
             });
+        let level = match c.claim.against {
+            Against::Group(_) => "group".to_string(),
+            Against::Above(x) => format!("above {x}"),
+        };
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             super::report::csv_field(&c.claim.text),
             c.claim.metric.name(),
+            level,
             c.a.len(),
             f(mean(&c.a)),
             c.b.len(),
