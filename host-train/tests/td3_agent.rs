@@ -18,6 +18,16 @@ fn small_hp() -> Hyperparameters {
     }
 }
 
+/// The paper's widths and batch (the AVX2 tiles and their ragged edges as in training), with a
+/// short warm-up and a small replay ring that wraps.
+fn paper_widths_hp() -> Hyperparameters {
+    Hyperparameters {
+        warmup_steps: 50,
+        replay_size: 300,
+        ..Hyperparameters::default()
+    }
+}
+
 /// A deterministic toy environment of width `obs`: s′ depends on s and a; every 37th step ends.
 fn run(agent: &mut Td3, steps: usize, state: &mut Vec<f32>, t0: usize) {
     for t in t0..t0 + steps {
@@ -80,11 +90,7 @@ fn absurd_layer_counts_are_refused_without_overflow() {
 fn two_threads_give_the_bits_of_one() {
     // The paper's widths (the AVX2 tiles and their ragged edges as in training), both parities
     // of the policy delay, the replay buffer wrapped.
-    let hp = Hyperparameters {
-        warmup_steps: 50,
-        replay_size: 300,
-        ..Hyperparameters::default()
-    };
+    let hp = paper_widths_hp();
     let mut one = Td3::new(20, hp.clone(), 9).unwrap();
     let mut two = Td3::new(20, hp, 9).unwrap();
     two.set_threads(2).unwrap();
@@ -116,11 +122,7 @@ fn two_threads_give_the_bits_of_one() {
 fn clones_sharing_the_second_thread_update_at_once_with_the_bits_of_one_thread() {
     // A clone shares the agent's worker thread (one update at a time): two clones trained
     // concurrently on two OS threads must each still get the bits of a one-thread twin.
-    let hp = Hyperparameters {
-        warmup_steps: 50,
-        replay_size: 300,
-        ..Hyperparameters::default()
-    };
+    let hp = paper_widths_hp();
     let mut two = Td3::new(20, hp.clone(), 5).unwrap();
     two.set_threads(2).unwrap();
     let mut other = two.clone();
