@@ -20,6 +20,7 @@
 //! whole interval is on the claim's side, **not reproduced** when it is wholly on the other side,
 //! **inconclusive** when it spans the bound or a group has fewer than two runs.
 
+use super::report::{mean_var, t975, MeanCi};
 use super::{read_outcome, NoiseKind, Outcome, RunState, Study};
 use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
@@ -138,22 +139,6 @@ pub struct Interval {
     pub df: f64,
 }
 
-fn t975(df: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, StudentsT};
-    StudentsT::new(0.0, 1.0, df)
-        .map(|d| d.inverse_cdf(0.975))
-        .unwrap_or(f64::NAN)
-}
-
-fn mean_var(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    (
-        mean,
-        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0),
-    )
-}
-
 /// Welch's 95 % interval for mean(a) − mean(b); `None` below two values in either.
 pub fn welch(a: &[f64], b: &[f64]) -> Option<Interval> {
     if a.len() < 2 || b.len() < 2 {
@@ -181,32 +166,22 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<Interval> {
     })
 }
 
-/// Student's 95 % interval for the mean of `a`; `None` below two values.
+/// Student's 95 % interval for the mean of `a` (the report's [`MeanCi`]); `None` below two
+/// values.
 pub fn student(a: &[f64]) -> Option<Interval> {
-    if a.len() < 2 {
-        return None;
-    }
-    let (m, v) = mean_var(a);
-    let df = (a.len() - 1) as f64;
-    let half = t975(df) * (v / a.len() as f64).sqrt();
-    Some(Interval {
-        estimate: m,
-        lo: m - half,
-        hi: m + half,
-        df,
+    let m = MeanCi::of(a);
+    (m.n >= 2).then(|| Interval {
+        estimate: m.mean,
+        lo: m.mean - m.ci95,
+        hi: m.mean + m.ci95,
+        df: (m.n - 1) as f64,
     })
 }
 
-/// Checks a claim against its study file (`file`, `axes` and the labels its runs carry) and
-/// resolves it.
-pub(super) fn parse(
-    c: &ClaimFile,
-    index: usize,
-    file: &Path,
-    axes: &[String],
-    labels: &dyn Fn(usize) -> Vec<String>,
-    noise: &[super::NoiseEval],
-) -> Result<Claim> {
+/// Checks a claim against its study (the runs of its own groups must exist in the grid, a noise
+/// point among the study's evaluations) and resolves it.
+pub(super) fn parse(c: &ClaimFile, index: usize, this: &Study) -> Result<Claim> {
+    let file = &this.file;
     let here = file.parent().unwrap_or(Path::new("/"));
     let what = || format!("{}: [[claim]] {} ({:?})", file.display(), index + 1, c.text);
     let metric = match c.metric.as_str() {
@@ -256,28 +231,12 @@ pub(super) fn parse(
             filter.push((key.clone(), values));
         }
         if study.is_none() {
-            // This study's runs: every axis and value must exist, or the group is a typo.
-            for (key, values) in &filter {
-                let i = axes.iter().position(|a| a == key).with_context(|| {
-                    format!(
-                        "{}: {side}: `{key}` is not an axis ({})",
-                        what(),
-                        axes.join(", ")
-                    )
-                })?;
-                let have = labels(i);
-                for v in values {
-                    ensure!(
-                        have.contains(v),
-                        "{}: {side}: axis `{key}` has no value {v:?} ({})",
-                        what(),
-                        have.join(", ")
-                    );
-                }
-            }
+            // This study's runs: an axis or value the grid lacks is a typo.
+            this.select(&filter)
+                .with_context(|| format!("{}: {side}", what()))?;
             if let Metric::Noise { kind, value } = metric {
                 ensure!(
-                    noise
+                    this.noise
                         .iter()
                         .any(|n| n.kind == kind && n.values.iter().any(|&v| same_sigma(v, value))),
                     "{}: the study has no [[eval]] of {} noise at {value}",
@@ -422,16 +381,7 @@ fn describe(g: &Group) -> String {
 }
 
 fn mean_text(v: &[f64]) -> String {
-    match student(v) {
-        Some(i) => format!(
-            "{:.3} ± {:.3} (n={})",
-            i.estimate,
-            i.hi - i.estimate,
-            v.len()
-        ),
-        None if v.len() == 1 => format!("{:.3} (n=1)", v[0]),
-        None => "– (n=0)".into(),
-    }
+    format!("{} (n={})", MeanCi::of(v).text(), v.len())
 }
 
 /// `claims.md` and `claims.csv` in `dir`; returns their paths.
@@ -469,13 +419,7 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
                 format!("{x:.6}")
             }
         };
-        let mean = |v: &[f64]| {
-            if v.is_empty() {
-                f64::NAN
-            } else {
-                v.iter().sum::<f64>() / v.len() as f64
-            }
-        };
+        let mean = |v: &[f64]| MeanCi::of(v).mean;
         let (e, lo, hi, df) = c
             .interval
             .map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |i| {

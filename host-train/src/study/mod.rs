@@ -340,30 +340,24 @@ impl Study {
                 runs.push(run);
             }
         }
-        let axes: Vec<String> = axes.into_iter().map(|(k, _)| k).collect();
-        let labels = |i: usize| -> Vec<String> {
-            let mut v: Vec<String> = runs.iter().map(|r| r.labels[i].clone()).collect();
-            v.dedup();
-            v.sort();
-            v.dedup();
-            v
-        };
-        let claims = f
-            .claim
-            .iter()
-            .enumerate()
-            .map(|(i, c)| claims::parse(c, i, &file, &axes, &labels, &noise))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Study {
+        let mut study = Study {
             name: name.clone(),
             file,
             dir,
-            axes,
+            axes: axes.into_iter().map(|(k, _)| k).collect(),
             runs,
             inputs,
             noise,
-            claims,
-        })
+            claims: Vec::new(),
+        };
+        // Claims pick runs of the grid, so they are checked against it.
+        study.claims = f
+            .claim
+            .iter()
+            .enumerate()
+            .map(|(i, c)| claims::parse(c, i, &study))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(study)
     }
 
     /// `runs/<id>`.
@@ -420,11 +414,17 @@ impl Study {
                 )
             })?;
             for v in values {
-                ensure!(
-                    self.runs.iter().any(|r| &r.labels[i] == v),
-                    "{}: axis `{key}` has no value {v:?}",
-                    self.file.display()
-                );
+                if !self.runs.iter().any(|r| &r.labels[i] == v) {
+                    let mut have: Vec<&str> =
+                        self.runs.iter().map(|r| r.labels[i].as_str()).collect();
+                    have.sort_unstable();
+                    have.dedup();
+                    bail!(
+                        "{}: axis `{key}` has no value {v:?} ({})",
+                        self.file.display(),
+                        have.join(", ")
+                    );
+                }
             }
             cols.push((i, values));
         }

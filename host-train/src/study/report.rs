@@ -38,23 +38,18 @@ pub struct MeanCi {
 impl MeanCi {
     /// Of `values` (NaNs, e.g. an empty N_obst, left out).
     pub fn of(values: &[f64]) -> MeanCi {
-        use statrs::distribution::{ContinuousCDF, StudentsT};
         let v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
         let n = v.len();
-        let mean = v.iter().sum::<f64>() / n as f64;
+        let (mean, var) = mean_var(&v);
         let ci95 = if n < 2 {
             f64::NAN
         } else {
-            let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-            let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
-                .map(|d| d.inverse_cdf(0.975))
-                .unwrap_or(f64::NAN);
-            t * (var / n as f64).sqrt()
+            t975((n - 1) as f64) * (var / n as f64).sqrt()
         };
         MeanCi { n, mean, ci95 }
     }
 
-    fn text(&self) -> String {
+    pub(super) fn text(&self) -> String {
         match (self.mean.is_nan(), self.ci95.is_nan()) {
             (true, _) => "–".into(),
             (false, true) => format!("{:.3}", self.mean),
@@ -72,6 +67,24 @@ impl MeanCi {
         };
         format!("{},{}", f(self.mean), f(self.ci95))
     }
+}
+
+/// Student's t quantile t₀.₉₇₅ with `df` degrees of freedom (NaN for an invalid df).
+pub(super) fn t975(df: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    StudentsT::new(0.0, 1.0, df)
+        .map(|d| d.inverse_cdf(0.975))
+        .unwrap_or(f64::NAN)
+}
+
+/// The mean and the sample variance (n − 1 in the denominator) of `v`; NaN where undefined.
+pub(super) fn mean_var(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    (
+        mean,
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0),
+    )
 }
 
 /// One row of a grouped table: a group's label and its statistics.
@@ -296,7 +309,7 @@ pub fn write(study: &Study) -> Result<Written> {
     // Beyond this many configurations the bands hide each other: lines only (the intervals
     // are in the tables).
     const MAX_BANDS: usize = 8;
-    let banded = group(&done, config_of).len() <= MAX_BANDS;
+    let banded = configs.len() <= MAX_BANDS;
     for (key, outcomes) in group(&done, config_of) {
         let members: Vec<&Run> = done
             .iter()
