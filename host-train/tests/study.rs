@@ -10,7 +10,7 @@ use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
 use veer_train::study::local::{execute, run_all, Ended};
-use veer_train::study::{report, slurm, Outcome, RunState, Score, Study};
+use veer_train::study::{report, slurm, Outcome, Run, RunState, Score, Study};
 use veer_train::train::Show;
 
 /// A pool, a validation set and a study file of 2 CR distributions × 2 seeds + one baseline run
@@ -204,6 +204,26 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     assert!(slurm::task_run(&longer, Some(&ids), s.tasks).is_err());
 }
 
+/// Writes a synthetic finished run: final success `s` (N_obst 1 and 3: `s` and 1; none with 2)
+/// and the learning curve s/2 at step 50, s at step 100.
+fn finish(study: &Study, run: &Run, s: f64) {
+    let dir = study.run_dir(run);
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = Outcome {
+        id: run.id.clone(),
+        steps: 100,
+        final_eval: Score {
+            scenarios: 10,
+            success: s,
+            success_n: [Some(s), None, Some(1.0)],
+        },
+        noise: vec![],
+    };
+    std::fs::write(dir.join("done.json"), serde_json::to_vec(&o).unwrap()).unwrap();
+    let csv = format!("step,episodes,success,x\n50,1,{},0\n100,3,{s},0\n", s / 2.0);
+    std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+}
+
 #[test]
 fn report_gives_the_seeds_mean_and_interval() {
     let tmp = tempfile::tempdir().unwrap();
@@ -224,22 +244,9 @@ fn report_gives_the_seeds_mean_and_interval() {
     // Synthetic results: uniform seeds 0.6, 0.7, 0.8; mu1-s0.2 seeds 0.9, 0.9 and one missing.
     let finals = [Some(0.6), Some(0.7), Some(0.8), Some(0.9), Some(0.9), None];
     for (run, fin) in study.runs.iter().zip(finals) {
-        let Some(s) = fin else { continue };
-        let dir = study.run_dir(run);
-        std::fs::create_dir_all(&dir).unwrap();
-        let o = Outcome {
-            id: run.id.clone(),
-            steps: 100,
-            final_eval: Score {
-                scenarios: 10,
-                success: s,
-                success_n: [Some(s), None, Some(1.0)],
-            },
-            noise: vec![],
-        };
-        std::fs::write(dir.join("done.json"), serde_json::to_vec(&o).unwrap()).unwrap();
-        let csv = format!("step,episodes,success,x\n50,1,{},0\n100,3,{s},0\n", s / 2.0);
-        std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+        if let Some(s) = fin {
+            finish(&study, run, s);
+        }
     }
     let w = report::write(&study).unwrap();
     assert_eq!(w.done, 5);
@@ -266,6 +273,10 @@ fn report_gives_the_seeds_mean_and_interval() {
     }
     let index = std::fs::read_to_string(study.dir.join("report/README.md")).unwrap();
     assert!(index.contains("5 of 6 runs finished") && index.contains(&study.runs[5].id));
+    // Two configurations: one figure, banded; uniform at step 100 is 0.7 ± 0.248.
+    assert_eq!(w.learning.len(), 1);
+    let (_, mean, lo, hi) = w.learning[0].bands[0].points[1];
+    assert!((mean - 0.7).abs() < 1e-12 && (hi - lo - 2.0 * u.success.ci95).abs() < 1e-12);
 
     // The claims. mu1 − uniform: 0.2, Welch's se² = 0.01/3 + 0 and df = 2, so 0.2 ± 4.303·√(0.01/3)
     // = [−0.048, +0.448]: spans 0. Uniform's mean 0.7 ± 0.248: above 0.4, not above 0.95, and
@@ -306,6 +317,76 @@ fn report_gives_the_seeds_mean_and_interval() {
     .unwrap();
     let err = format!("{:#}", Study::load(&file, None).unwrap_err());
     assert!(err.contains("has no value \"mu2\""), "{err}");
+}
+
+#[test]
+fn report_draws_a_banded_figure_per_axis_beyond_eight_configurations() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name = \"nine\"\n[base]\nmodel = \"point-mass\"\nsteps = 100\nvalidate_every = 50\n\
+         [axes]\ncr_dist = [\"uniform\", \"mu1-s0.2\", \"mu0-s0.2\"]\n\
+         obstacles = [\"1/1/1\", \"1/2/4\", \"4/2/1\"]\nseed = \"1..=2\"\n\
+         [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n",
+    )
+    .unwrap();
+    let study = Study::load(&file, None).unwrap();
+    assert_eq!(study.runs.len(), 18);
+    // Run k's final success 0.5 + k/100: no two runs alike, so every mean is a new number.
+    let finals: Vec<f64> = (0..18).map(|k| 0.5 + k as f64 / 100.0).collect();
+    for (run, &s) in study.runs.iter().zip(&finals) {
+        finish(&study, run, s);
+    }
+    let w = report::write(&study).unwrap();
+    // Nine configurations: their figure has lines only, then one banded figure per axis with
+    // 2 to 8 values (cr_dist, obstacles; not seed).
+    let names: Vec<String> = w
+        .learning
+        .iter()
+        .map(|c| c.path.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "learning-curves.png",
+            "learning-curves-by-cr_dist.png",
+            "learning-curves-by-obstacles.png"
+        ]
+    );
+    assert!(w.learning.iter().all(|c| c.path.is_file()));
+    assert_eq!(w.learning[0].bands.len(), 9);
+    assert!(w.learning[0]
+        .bands
+        .iter()
+        .all(|b| b.points.iter().all(|p| p.2 == p.1 && p.3 == p.1)));
+    // Each axis value's curve: the mean of its 6 runs, ± t(0.975, 5) = 2.5706 (a t table) · s/√6,
+    // against the values recomputed here from the runs' labels.
+    let cr = study.axes.iter().position(|a| a == "cr_dist").unwrap();
+    for (band, value) in w.learning[1]
+        .bands
+        .iter()
+        .zip(["uniform", "mu1-s0.2", "mu0-s0.2"])
+    {
+        let v: Vec<f64> = study
+            .runs
+            .iter()
+            .zip(&finals)
+            .filter(|(r, _)| r.labels[cr] == value)
+            .map(|(_, &s)| s)
+            .collect();
+        assert_eq!(v.len(), 6);
+        let mean = v.iter().sum::<f64>() / 6.0;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 5.0).sqrt();
+        let half = 2.570_582 * sd / 6f64.sqrt();
+        assert_eq!(band.label, format!("{value} (n=6)"));
+        let (step, m, lo, hi) = band.points[1];
+        assert_eq!(step, 100);
+        assert!((m - mean).abs() < 1e-12, "{m} {mean}");
+        assert!((lo - (mean - half)).abs() < 1e-5 && (hi - (mean + half)).abs() < 1e-5);
+        // At step 50 every curve is at half its final value.
+        assert!((band.points[0].1 - mean / 2.0).abs() < 1e-12);
+    }
 }
 
 #[test]

@@ -7,6 +7,9 @@
 //! - `learning-curves.png`: validation success against steps per configuration, the mean over
 //!   seeds with a band of ± the 95 % interval (the paper's training plot; lines only beyond 8
 //!   configurations, where the bands would hide each other);
+//! - `learning-curves-by-<axis>.png`, only when there are more than 8 configurations: the same
+//!   per value of each axis with 2 to 8 values, the mean over all its runs (every seed and
+//!   value of the other axes) ± the 95 % interval, as in `by-<axis>.md`;
 //! - `final-success.png`: a boxplot of the final success per configuration (the paper's bin
 //!   figure);
 //! - `noise-<model>.png` for each noise evaluation: mean success against σ per configuration;
@@ -107,8 +110,19 @@ pub struct Written {
     pub missing: Vec<String>,
     /// One row per configuration.
     pub configs: Vec<Row>,
+    /// The learning-curve figures drawn, with their curves.
+    pub learning: Vec<Curves>,
     /// The files written.
     pub files: Vec<PathBuf>,
+}
+
+/// One learning-curve figure of the report: its file and its curves.
+#[derive(Debug, Clone)]
+pub struct Curves {
+    /// The PNG.
+    pub path: PathBuf,
+    /// One curve per group of runs.
+    pub bands: Vec<Band>,
 }
 
 fn group<'a>(
@@ -306,8 +320,8 @@ pub fn write(study: &Study) -> Result<Written> {
     // Figures.
     let mut bands = Vec::new();
     let mut boxes = Vec::new();
-    // Beyond this many configurations the bands hide each other: lines only (the intervals
-    // are in the tables).
+    // Beyond this many curves in one figure the bands hide each other: lines only (the
+    // intervals are in the tables), and a banded figure per axis besides.
     const MAX_BANDS: usize = 8;
     let banded = configs.len() <= MAX_BANDS;
     for (key, outcomes) in group(&done, config_of) {
@@ -316,57 +330,68 @@ pub fn write(study: &Study) -> Result<Written> {
             .filter(|(r, _)| config_of(r) == key)
             .map(|(r, _)| *r)
             .collect();
-        let curves = members
-            .iter()
-            .map(|r| curve(&study.run_dir(r)))
-            .collect::<Result<Vec<_>>>()?;
-        // Steps every seed validated at, in order (the seeds of one config share the schedule).
-        let steps: Vec<u64> = curves
-            .first()
-            .map(|c| {
-                c.iter()
-                    .map(|p| p.0)
-                    .filter(|s| curves.iter().all(|c| c.iter().any(|p| p.0 == *s)))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let points = steps
-            .iter()
-            .map(|&s| {
-                let at: Vec<f64> = curves
-                    .iter()
-                    .filter_map(|c| c.iter().find(|p| p.0 == s).map(|p| p.1))
-                    .collect();
-                let m = MeanCi::of(&at);
-                let w = if m.ci95.is_nan() || !banded {
-                    0.0
-                } else {
-                    m.ci95
-                };
-                (s, m.mean, (m.mean - w).max(0.0), (m.mean + w).min(1.0))
-            })
-            .collect();
-        bands.push(Band {
-            label: format!("{} (n={})", label_of(&key), outcomes.len()),
-            points,
-        });
+        let label = format!("{} (n={})", label_of(&key), outcomes.len());
+        bands.push(learning_band(study, &members, label, banded)?);
         boxes.push((
             label_of(&key),
             outcomes.iter().map(|o| o.final_eval.success).collect(),
         ));
     }
+    let mut learning = Vec::new();
     if !bands.is_empty() {
-        let p = dir.join("learning-curves.png");
-        plot::learning_bands(
-            &p,
-            &format!(
-                "{}: validation success, mean over seeds{}",
-                study.name,
-                if banded { " ± 95 % CI" } else { "" }
-            ),
-            &bands,
-        )?;
-        files.push(p);
+        let title = if banded {
+            format!(
+                "{}: validation success, mean over seeds ± 95 % CI",
+                study.name
+            )
+        } else {
+            format!("{}: validation success, mean over seeds", study.name)
+        };
+        learning.push((dir.join("learning-curves.png"), title, bands));
+    }
+    if !banded {
+        for (i, axis) in study.axes.iter().enumerate() {
+            let groups = group(&done, |r| vec![r.labels[i].clone()]);
+            if Some(i) == seed_axis || !(2..=MAX_BANDS).contains(&groups.len()) {
+                continue;
+            }
+            let mut by = Vec::new();
+            for (value, outcomes) in groups {
+                let members: Vec<&Run> = done
+                    .iter()
+                    .filter(|(r, _)| r.labels[i] == value[0])
+                    .map(|(r, _)| *r)
+                    .collect();
+                // A group of one configuration (the baseline under `cr_dist = -`) is named
+                // as in the per-configuration figure.
+                let name = match members.split_first() {
+                    Some((f, rest)) if rest.iter().all(|r| config_of(r) == config_of(f)) => {
+                        label_of(&config_of(f))
+                    }
+                    _ => value.concat(),
+                };
+                let label = format!("{name} (n={})", outcomes.len());
+                by.push(learning_band(study, &members, label, true)?);
+            }
+            let stem = axis.replace('.', "-");
+            let title = format!(
+                "{}: validation success by {axis}, mean over runs ± 95 % CI",
+                study.name
+            );
+            learning.push((
+                dir.join(format!("learning-curves-by-{stem}.png")),
+                title,
+                by,
+            ));
+        }
+    }
+    let mut figures = Vec::new();
+    for (path, title, bands) in learning {
+        plot::learning_bands(&path, &title, &bands)?;
+        files.push(path.clone());
+        figures.push(Curves { path, bands });
+    }
+    if !boxes.is_empty() {
         let p = dir.join("final-success.png");
         plot::boxplots(
             &p,
@@ -449,8 +474,44 @@ pub fn write(study: &Study) -> Result<Written> {
         done: done.len(),
         missing,
         configs,
+        learning: figures,
         files,
     })
+}
+
+/// A group's learning curve: at each step every one of `members` validated at (the runs of a
+/// study share the schedule), the mean success and, when `banded`, ± its 95 % interval.
+fn learning_band(study: &Study, members: &[&Run], label: String, banded: bool) -> Result<Band> {
+    let curves = members
+        .iter()
+        .map(|r| curve(&study.run_dir(r)))
+        .collect::<Result<Vec<_>>>()?;
+    let steps: Vec<u64> = curves
+        .first()
+        .map(|c| {
+            c.iter()
+                .map(|p| p.0)
+                .filter(|s| curves.iter().all(|c| c.iter().any(|p| p.0 == *s)))
+                .collect()
+        })
+        .unwrap_or_default();
+    let points = steps
+        .iter()
+        .map(|&s| {
+            let at: Vec<f64> = curves
+                .iter()
+                .filter_map(|c| c.iter().find(|p| p.0 == s).map(|p| p.1))
+                .collect();
+            let m = MeanCi::of(&at);
+            let w = if m.ci95.is_nan() || !banded {
+                0.0
+            } else {
+                m.ci95
+            };
+            (s, m.mean, (m.mean - w).max(0.0), (m.mean + w).min(1.0))
+        })
+        .collect();
+    Ok(Band { label, points })
 }
 
 #[cfg(test)]
