@@ -479,7 +479,7 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
         // The paper's claims (issue 15's list), checked by the report.
-        let claims = [("main", 7), ("bins", 2), ("models", 6)]
+        let claims = [("main", 8), ("bins", 2), ("models", 6)]
             .iter()
             .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
             .map_or(0, |c| c.1);
