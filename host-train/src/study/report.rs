@@ -125,24 +125,28 @@ pub struct Curves {
     pub bands: Vec<Band>,
 }
 
+/// A finished run and its outcome.
+type Finished<'a> = (&'a Run, Outcome);
+
+/// The finished runs grouped by `key`, groups and members in grid order.
 fn group<'a>(
-    done: &'a [(&'a Run, Outcome)],
+    done: &'a [Finished<'a>],
     key: impl Fn(&Run) -> Vec<String>,
-) -> Vec<(Vec<String>, Vec<&'a Outcome>)> {
-    let mut groups: Vec<(Vec<String>, Vec<&Outcome>)> = Vec::new();
-    for (run, o) in done {
-        let k = key(run);
+) -> Vec<(Vec<String>, Vec<&'a Finished<'a>>)> {
+    let mut groups: Vec<(Vec<String>, Vec<&Finished>)> = Vec::new();
+    for f in done {
+        let k = key(f.0);
         match groups.iter_mut().find(|(g, _)| *g == k) {
-            Some((_, v)) => v.push(o),
-            None => groups.push((k, vec![o])),
+            Some((_, v)) => v.push(f),
+            None => groups.push((k, vec![f])),
         }
     }
     groups
 }
 
-fn row(labels: Vec<String>, outcomes: &[&Outcome]) -> Row {
+fn row(labels: Vec<String>, members: &[&Finished]) -> Row {
     let of = |f: &dyn Fn(&Outcome) -> f64| {
-        MeanCi::of(&outcomes.iter().map(|o| f(o)).collect::<Vec<_>>())
+        MeanCi::of(&members.iter().map(|m| f(&m.1)).collect::<Vec<_>>())
     };
     Row {
         labels,
@@ -324,17 +328,12 @@ pub fn write(study: &Study) -> Result<Written> {
     // intervals are in the tables), and a banded figure per axis besides.
     const MAX_BANDS: usize = 8;
     let banded = configs.len() <= MAX_BANDS;
-    for (key, outcomes) in group(&done, config_of) {
-        let members: Vec<&Run> = done
-            .iter()
-            .filter(|(r, _)| config_of(r) == key)
-            .map(|(r, _)| *r)
-            .collect();
-        let label = format!("{} (n={})", label_of(&key), outcomes.len());
+    for (key, members) in group(&done, config_of) {
+        let label = format!("{} (n={})", label_of(&key), members.len());
         bands.push(learning_band(study, &members, label, banded)?);
         boxes.push((
             label_of(&key),
-            outcomes.iter().map(|o| o.final_eval.success).collect(),
+            members.iter().map(|m| m.1.final_eval.success).collect(),
         ));
     }
     let mut learning = Vec::new();
@@ -356,21 +355,16 @@ pub fn write(study: &Study) -> Result<Written> {
                 continue;
             }
             let mut by = Vec::new();
-            for (value, outcomes) in groups {
-                let members: Vec<&Run> = done
-                    .iter()
-                    .filter(|(r, _)| r.labels[i] == value[0])
-                    .map(|(r, _)| *r)
-                    .collect();
+            for (value, members) in groups {
                 // A group of one configuration (the baseline under `cr_dist = -`) is named
                 // as in the per-configuration figure.
                 let name = match members.split_first() {
-                    Some((f, rest)) if rest.iter().all(|r| config_of(r) == config_of(f)) => {
-                        label_of(&config_of(f))
+                    Some((f, rest)) if rest.iter().all(|m| config_of(m.0) == config_of(f.0)) => {
+                        label_of(&config_of(f.0))
                     }
                     _ => value.concat(),
                 };
-                let label = format!("{name} (n={})", outcomes.len());
+                let label = format!("{name} (n={})", members.len());
                 by.push(learning_band(study, &members, label, true)?);
             }
             let stem = axis.replace('.', "-");
@@ -405,15 +399,15 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     for n in &study.noise {
         let mut series = Vec::new();
-        for (key, outcomes) in group(&done, config_of) {
+        for (key, members) in group(&done, config_of) {
             let pts = n
                 .values
                 .iter()
                 .map(|&v| {
-                    let at: Vec<f64> = outcomes
+                    let at: Vec<f64> = members
                         .iter()
-                        .filter_map(|o| {
-                            o.noise
+                        .filter_map(|m| {
+                            m.1.noise
                                 .iter()
                                 .find(|p| p.kind == n.kind.name() && p.value == v)
                                 .map(|p| p.score.success)
@@ -481,10 +475,15 @@ pub fn write(study: &Study) -> Result<Written> {
 
 /// A group's learning curve: at each step every one of `members` validated at (the runs of a
 /// study share the schedule), the mean success and, when `banded`, ± its 95 % interval.
-fn learning_band(study: &Study, members: &[&Run], label: String, banded: bool) -> Result<Band> {
+fn learning_band(
+    study: &Study,
+    members: &[&Finished],
+    label: String,
+    banded: bool,
+) -> Result<Band> {
     let curves = members
         .iter()
-        .map(|r| curve(&study.run_dir(r)))
+        .map(|m| curve(&study.run_dir(m.0)))
         .collect::<Result<Vec<_>>>()?;
     let steps: Vec<u64> = curves
         .first()
