@@ -1,6 +1,7 @@
 //! The deterministic rules of the random baseline box (SPEC §7, paper section Baseline agent).
 //!
-//! A square box of edge 35 m, centred on the agent and moving with it, holds 5 linear obstacles;
+//! A square box of edge 35 m for the point mass ([`BoxRules::for_preset`] scales it with R_coll
+//! for the other models), centred on the agent and moving with it, holds 5 linear obstacles;
 //! an obstacle that leaves the box re-enters at the opposite side (wrap-around of its position
 //! relative to the agent, per axis, into [−edge/2, edge/2)). An episode lasts 500 control steps;
 //! the reward of a control step is −1 if the agent overlaps an obstacle (centre distance below
@@ -20,7 +21,12 @@ use heapless::Vec;
 /// Most obstacles in the box.
 pub const MAX_BOX_OBSTACLES: usize = 5;
 
-/// Constants of the baseline box (SPEC §7 defaults).
+/// The paper's box edge for the point mass (SPEC §7), m, and the point mass's R_coll it goes
+/// with (SPEC §2), m: [`BoxRules::for_preset`] keeps their ratio for every model.
+const POINT_MASS_EDGE: f32 = 35.0;
+const POINT_MASS_R_COLL: f32 = 3.0;
+
+/// Constants of the baseline box (SPEC §7 defaults; `Default` is the point mass's box).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct BoxRules {
@@ -39,7 +45,7 @@ pub struct BoxRules {
 impl Default for BoxRules {
     fn default() -> Self {
         BoxRules {
-            edge: 35.0,
+            edge: POINT_MASS_EDGE,
             obstacles: MAX_BOX_OBSTACLES,
             episode_actions: 500,
             overlap_reward: -1.0,
@@ -49,6 +55,21 @@ impl Default for BoxRules {
 }
 
 impl BoxRules {
+    /// The box for `preset`: SPEC §7's rules with the edge scaled by R_coll,
+    /// edge = 35 m · R_coll / 3 m (point mass 35 m, robot 70 m, ship 3.5 km).
+    ///
+    /// The paper tuned 35 m for the point mass only and trains no baseline for the robot or the
+    /// ship; veer's choice for them keeps the box geometrically similar in units of the
+    /// collision radius, so the 5 collision discs cover the same share of the box (5π·3²/35² ≈
+    /// 11.5 %) and placement without overlap and the overlap penalty have the point mass's odds.
+    /// (A 35 m box cannot hold 5 of the ship's 300 m discs at all.)
+    pub fn for_preset(preset: &Preset) -> BoxRules {
+        BoxRules {
+            edge: POINT_MASS_EDGE * preset.r_coll / POINT_MASS_R_COLL,
+            ..BoxRules::default()
+        }
+    }
+
     /// Wraps `o` into the box centred on (x, y).
     pub fn wrap(&self, o: &Obstacle, x: f32, y: f32) -> Obstacle {
         let half = 0.5 * self.edge;

@@ -143,3 +143,22 @@ fn box_wraps_obstacles_and_rewards_overlap() {
     ));
     assert_eq!(m.preset().sim_steps_per_action, 2);
 }
+
+#[test]
+fn box_edge_is_spec_35_m_for_the_point_mass_and_scales_with_r_coll() {
+    use veer_core::model::ModelKind;
+    // SPEC §7: 35 m for the point mass (R_coll 3 m, SPEC §2); SPEC §2's R_coll 6 m and 300 m
+    // give the robot 70 m and the ship 3.5 km, the same 35/3 edges per collision radius.
+    let edge = |k: ModelKind| BoxRules::for_preset(&k.preset()).edge;
+    assert_eq!(edge(ModelKind::PointMass), 35.0);
+    assert_eq!(
+        BoxRules::for_preset(&ModelKind::PointMass.preset()),
+        BoxRules::default()
+    );
+    assert_eq!(edge(ModelKind::Robot), 70.0);
+    assert_eq!(edge(ModelKind::Kvlcc2), 3500.0);
+    for k in ModelKind::ALL {
+        let r = BoxRules::for_preset(&k.preset());
+        assert_eq!((r.obstacles, r.episode_actions), (5, 500), "{k}");
+    }
+}

@@ -351,6 +351,38 @@ mod tests {
     }
 
     #[test]
+    fn every_model_gets_a_box_that_holds_its_obstacles() {
+        // The regression: the point mass's 35 m box cannot hold 5 of the ship's 300 m discs.
+        let ship = ModelKind::Kvlcc2.preset();
+        assert!(matches!(
+            BoxSampler::new(ship, BoxRules::default(), 1).situation(0),
+            Err(BoxError::NoRoom { .. })
+        ));
+        for kind in ModelKind::ALL {
+            let preset = kind.preset();
+            let rules = BoxRules::for_preset(&preset);
+            let s = BoxSampler::new(preset, rules, 3);
+            for i in 0..50 {
+                let a = s.situation(i).unwrap_or_else(|e| panic!("{kind} {i}: {e}"));
+                assert_eq!(a.obstacles.len(), 5);
+                let half = 0.5 * rules.edge;
+                for (j, o) in a.obstacles.iter().enumerate() {
+                    assert!(o.x.abs() <= half && o.y.abs() <= half, "{kind} {i}");
+                    assert!(!preset.collides(o.x, o.y), "{kind} {i}");
+                    for p in &a.obstacles[..j] {
+                        assert!(!preset.collides(o.x - p.x, o.y - p.y), "{kind} {i}");
+                    }
+                }
+            }
+            with_model!(kind, |m| {
+                let mut ep = s.episode(m, 0).unwrap();
+                let t = ep.step(veer_core::state::Action::ZERO).unwrap();
+                assert!(t.reward == 0.01 || t.reward == -1.0, "{kind}");
+            });
+        }
+    }
+
+    #[test]
     fn stats_count_every_situation_independently_of_threads() {
         let rules = BoxRules::default();
         let stats = || {

@@ -396,9 +396,10 @@ struct BaselineStats {
     /// Seed; situation i depends on (seed, i) only.
     #[arg(long)]
     seed: u64,
-    /// Box edge, m (SPEC §7: 35 m for the point mass).
-    #[arg(long, default_value_t = 35.0, allow_negative_numbers = true)]
-    edge: f32,
+    /// Box edge, m [default: the model's, 35 m · R_coll / 3 m: SPEC §7's 35 m for the point
+    /// mass, 70 m for the robot, 3500 m for the ship]
+    #[arg(long, allow_negative_numbers = true)]
+    edge: Option<f32>,
     /// Obstacles in the box (at most 5).
     #[arg(long, default_value_t = 5)]
     obstacles: usize,
@@ -743,13 +744,15 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
             veer_core::baseline::MAX_BOX_OBSTACLES
         );
     }
-    if !(a.edge.is_finite() && a.edge > 0.0) {
+    let model_box = BoxRules::for_preset(&a.model.preset());
+    let edge = a.edge.unwrap_or(model_box.edge);
+    if !(edge.is_finite() && edge > 0.0) {
         bail!("--edge must be a positive number of metres");
     }
     let rules = BoxRules {
-        edge: a.edge,
+        edge,
         obstacles: a.obstacles,
-        ..BoxRules::default()
+        ..model_box
     };
     let start = std::time::Instant::now();
     let profile = a.profile.profile;
@@ -758,7 +761,7 @@ fn baseline_stats(a: BaselineStats) -> Result<()> {
         "baseline box, {}, profile {}, edge {} m, {} obstacles, seed {} ({:.1} s)",
         a.model,
         profile.name(),
-        a.edge,
+        edge,
         a.obstacles,
         a.seed,
         start.elapsed().as_secs_f64()

@@ -579,7 +579,7 @@ fn run<D: Dynamics + Clone + Sync>(
             model: model.clone(),
             sampler: crate::baseline::BoxSampler::new(
                 *model.preset(),
-                BoxRules::default(),
+                BoxRules::for_preset(model.preset()),
                 env_seed,
             ),
             episode: None,
