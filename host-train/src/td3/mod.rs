@@ -510,8 +510,11 @@ impl Td3 {
         ]
     }
 
-    /// The deterministic action μ(s) (bit-identical to veer-core's `Actor` on the exported
-    /// weights).
+    /// The deterministic action μ(s): within 1e-6 of veer-core's `Actor` on the exported weights
+    /// (tests/td3_agent.rs), not bit-identical, as the host kernels sum in another order and
+    /// fuse multiply-adds. A closed loop that passes near a collision can therefore end the
+    /// other way: a training run's last validation and `eval` of its exported `actor.veer` (the
+    /// firmware's arithmetic) may differ by a few scenarios (docs/study.md).
     ///
     /// Panics if `obs` is not `obs_dim` long.
     pub fn act(&self, obs: &[f32]) -> [f32; ACTION_DIM] {
