@@ -306,80 +306,64 @@ fn stats_with<D: Dynamics + Sync>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use veer_core::dynamics::PointMass;
 
     #[test]
     fn situations_are_seeded_inside_the_box_and_overlap_free() {
-        for profile in RiskProfile::ALL {
-            situations_under(profile);
+        for kind in ModelKind::ALL {
+            for profile in RiskProfile::ALL {
+                situations_under(kind, profile);
+            }
         }
     }
 
-    fn situations_under(profile: RiskProfile) {
-        let mut pm = PointMass::default();
-        pm.preset.profile = profile;
-        // Nothing within the profile's collision distance: 3 m (authors), 6 m (paper-text).
-        let clear = pm.preset.collision_distance();
-        let rules = BoxRules::default();
-        let s = BoxSampler::new(pm.preset, rules, 3);
+    /// Every model's own box (`BoxRules::for_preset`: 35 m for the point mass, 70 m for the
+    /// robot, 3.5 km for the ship) holds its 5 obstacles without overlap.
+    fn situations_under(kind: ModelKind, profile: RiskProfile) {
+        let mut preset = kind.preset();
+        preset.profile = profile;
+        // Nothing within the profile's collision distance: R_coll (authors), 2·R_coll
+        // (paper-text).
+        let clear = preset.collision_distance();
+        let rules = BoxRules::for_preset(&preset);
+        let half = 0.5 * rules.edge;
+        let s = BoxSampler::new(preset, rules, 3);
         for i in 0..500 {
-            let a = s.situation(i).unwrap();
+            let a = s.situation(i).unwrap_or_else(|e| panic!("{kind} {i}: {e}"));
             assert_eq!(a, s.situation(i).unwrap());
-            assert!(
-                pm.preset.u0.contains(a.agent.twist.u) && pm.preset.r0.contains(a.agent.twist.r)
-            );
+            assert!(preset.u0.contains(a.agent.twist.u) && preset.r0.contains(a.agent.twist.r));
             assert_eq!(a.obstacles.len(), 5);
             for (j, o) in a.obstacles.iter().enumerate() {
-                assert!(o.x.abs() <= 17.5 && o.y.abs() <= 17.5);
-                assert!(o.x.hypot(o.y) >= clear);
-                assert!(pm.preset.obstacle_speed.contains(o.speed));
+                assert!(o.x.abs() <= half && o.y.abs() <= half, "{kind} {i}");
+                assert!(o.x.hypot(o.y) >= clear, "{kind} {i}");
+                assert!(preset.obstacle_speed.contains(o.speed));
                 for p in &a.obstacles[..j] {
-                    assert!((o.x - p.x).hypot(o.y - p.y) >= clear);
+                    assert!((o.x - p.x).hypot(o.y - p.y) >= clear, "{kind} {i}");
                 }
             }
         }
         assert_ne!(s.situation(0).unwrap(), s.situation(1).unwrap());
         // Feeds veer-core's episode.
-        let mut ep = s.episode(pm, 7).unwrap();
-        let t = ep.step(veer_core::state::Action::ZERO).unwrap();
-        assert!(t.reward == 0.01 || t.reward == -1.0);
+        with_model!(kind, profile, |m| {
+            let mut ep = s.episode(m, 7).unwrap();
+            let t = ep.step(veer_core::state::Action::ZERO).unwrap();
+            assert!(t.reward == 0.01 || t.reward == -1.0, "{kind}");
+        });
         let tiny = BoxRules { edge: 5.0, ..rules };
         assert!(matches!(
-            BoxSampler::new(pm.preset, tiny, 0).situation(0),
+            BoxSampler::new(preset, tiny, 0).situation(0),
             Err(BoxError::NoRoom { .. })
         ));
     }
 
     #[test]
-    fn every_model_gets_a_box_that_holds_its_obstacles() {
-        // The regression: the point mass's 35 m box cannot hold 5 of the ship's 300 m discs.
+    fn the_point_mass_box_cannot_hold_the_ships_obstacles() {
+        // The regression behind `BoxRules::for_preset`: in the point mass's 35 m box the ship's
+        // 5 discs of 300 m do not fit.
         let ship = ModelKind::Kvlcc2.preset();
         assert!(matches!(
             BoxSampler::new(ship, BoxRules::default(), 1).situation(0),
             Err(BoxError::NoRoom { .. })
         ));
-        for kind in ModelKind::ALL {
-            let preset = kind.preset();
-            let rules = BoxRules::for_preset(&preset);
-            let s = BoxSampler::new(preset, rules, 3);
-            for i in 0..50 {
-                let a = s.situation(i).unwrap_or_else(|e| panic!("{kind} {i}: {e}"));
-                assert_eq!(a.obstacles.len(), 5);
-                let half = 0.5 * rules.edge;
-                for (j, o) in a.obstacles.iter().enumerate() {
-                    assert!(o.x.abs() <= half && o.y.abs() <= half, "{kind} {i}");
-                    assert!(!preset.collides(o.x, o.y), "{kind} {i}");
-                    for p in &a.obstacles[..j] {
-                        assert!(!preset.collides(o.x - p.x, o.y - p.y), "{kind} {i}");
-                    }
-                }
-            }
-            with_model!(kind, |m| {
-                let mut ep = s.episode(m, 0).unwrap();
-                let t = ep.step(veer_core::state::Action::ZERO).unwrap();
-                assert!(t.reward == 0.01 || t.reward == -1.0, "{kind}");
-            });
-        }
     }
 
     #[test]
