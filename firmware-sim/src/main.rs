@@ -9,7 +9,6 @@ use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
 use veer_host::output::StdoutError;
-use veer_host::scenario::format::ReadRules;
 use veer_host::{out, outln};
 use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
 use veer_sim::sensor::SensorNoise;
@@ -67,14 +66,8 @@ struct Files {
     /// Only the first N scenarios.
     #[arg(long, value_name = "N")]
     limit: Option<usize>,
-    /// Risk profile of the scenario file (collision distance of the episodes): authors (default)
-    /// or paper-text; a file made under another profile is refused.
-    #[arg(long, default_value = "authors", value_parser = veer_host::model::parse_profile)]
-    profile: RiskProfile,
-    /// Read a scenario file whose Δt, t_lim, R_coll or ranges differ from the model's preset in
-    /// force (its CR values were computed under those other values); refused without this flag.
-    #[arg(long)]
-    accept_file_preset: bool,
+    #[command(flatten)]
+    read: veer_host::cli::ReadArgs,
     /// Seed of the sensor noise (scenario i draws from ChaCha8 stream (seed, i)).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -368,17 +361,14 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
         (None, ModelKind::PointMass) => ActorFile::embedded()?,
         (None, m) => ActorFile::read(&shipped(&format!("{m}.actor.q8")))?,
     };
-    if i.scenarios.is_none() && i.profile != RiskProfile::default() {
+    if i.scenarios.is_none() && i.read.profile() != RiskProfile::default() {
         return Err(SimError::Usage(format!(
             "the shipped validation sets are made under `{}`: --profile {} needs --scenarios",
             RiskProfile::default().name(),
-            i.profile.name()
+            i.read.profile().name()
         )));
     }
-    let rules = ReadRules {
-        profile: i.profile,
-        accept_file_preset: i.accept_file_preset,
-    };
+    let rules = i.read.rules();
     let mut set = match (&i.scenarios, i.model) {
         (Some(p), _) => ScenarioSet::read(p, rules)?,
         (None, ModelKind::PointMass) => ScenarioSet::embedded()?,

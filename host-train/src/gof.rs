@@ -90,10 +90,11 @@ impl SamplerFit {
         let mut counts = vec![0u64; 3 * (cells + 1)];
         let mut drawn = Vec::new();
         for _ in 0..count {
-            let (i, n, hits) = sampler.draw();
-            counts[(usize::from(n).clamp(1, 3) - 1) * (cells + 1) + usize::from(hits)] += 1;
+            let d = sampler.draw();
+            counts[(usize::from(d.n_obst).clamp(1, 3) - 1) * (cells + 1) + usize::from(d.hits)] +=
+                1;
             if keep {
-                drawn.push(i);
+                drawn.push(d.index);
             }
         }
         let target: Vec<f64> = sampler.target().iter().flatten().copied().collect();

@@ -2,13 +2,16 @@
 //!
 //! The trainer: the baseline box environment, TD3 training, evaluation runs, actor export and
 //! int8 quantization. Every physical computation is veer-core's; models, scenario files and plots
-//! are veer-host's (shared with veer-sim); the binary `veer-train` is a thin CLI over this
-//! library.
+//! are veer-host's (shared with veer-sim); the binary `veer-train` parses with [`cli`] and
+//! maps the result to an exit status.
 //!
+//! - [`cli`]: the `veer-train` command line, one module per command group.
 //! - [`baseline`]: the random baseline box's seeded sampler and CR statistics.
 //! - [`td3`]: the TD3 learner (Fujimoto et al. 2018) with the paper's hyperparameters, its MLPs
 //!   on AVX2+FMA kernels, Adam, the replay buffer and bit-exact checkpoints.
-//! - [`train`]: the training loop (validation, metrics, checkpoints, resume).
+//! - [`config`]: [`config::TrainConfig`], everything a run depends on, and train's defaults.
+//! - [`run_dir`]: a run's directory, the one owner of its files (`metrics.csv` by column name).
+//! - [`train`]: the training loop (environment, validation, checkpoints, resume).
 //! - [`export`]: the weights file and ONNX.
 //! - [`gof`]: Pearson's chi-square test (the sampler's goodness of fit).
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
@@ -22,9 +25,12 @@
 
 pub mod baseline;
 pub mod bench;
+pub mod cli;
+pub mod config;
 pub mod export;
 pub mod gof;
 pub mod quantize;
+pub mod run_dir;
 pub mod study;
 pub mod td3;
 pub mod train;

@@ -33,8 +33,10 @@ fn draw(ix: &PoolIndex, cr: &str, ratio: &str, seed: u64) -> (Vec<u64>, Vec<f64>
     // The bucket check on a replay of the same stream (draws are a pure function of the seed).
     let mut replay = s.clone();
     for _ in 0..1000 {
-        let (i, n, hits) = replay.draw();
-        assert!(ix.bucket(n as usize, hits as usize).contains(&(i as u32)));
+        let d = replay.draw();
+        assert!(ix
+            .bucket(d.n_obst.into(), d.hits.into())
+            .contains(&(d.index as u32)));
     }
     let fit = SamplerFit::draw(&mut s, DRAWS, false);
     (fit.counts, fit.target)

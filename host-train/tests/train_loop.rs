@@ -8,9 +8,11 @@ use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
+use veer_train::config::{EnvKind, TrainConfig};
 use veer_train::export::ActorParams;
+use veer_train::run_dir::RunDir;
 use veer_train::td3::Hyperparameters;
-use veer_train::train::{train, train_on, EnvKind, Show, TrainConfig};
+use veer_train::train::{train, Show};
 
 fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let pool = dir.join("pm.pool");
@@ -62,10 +64,11 @@ fn smoke_training_gives_finite_losses_and_a_valid_export() {
         let dir = tmp.path().join(format!("{env:?}"));
         let r = train(
             &config(&pool, &val, env, 3000),
-            &dir,
+            &RunDir::new(&dir),
             false,
             &AtomicBool::new(false),
             Show::Quiet,
+            1,
         )
         .unwrap();
         assert_eq!(r.steps, 3000);
@@ -103,16 +106,48 @@ fn interrupted_runs_resume_bit_identically() {
     let (pool, val) = fixtures(tmp.path());
     let cfg = config(&pool, &val, EnvKind::Scenarios, 2500);
     let straight = tmp.path().join("straight");
-    train(&cfg, &straight, false, &AtomicBool::new(false), Show::Quiet).unwrap();
+    train(
+        &cfg,
+        &RunDir::new(&straight),
+        false,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
 
     // Interrupted twice (a stop request ends each invocation at its first episode boundary),
     // then resumed to the end, the last piece with the updates on two threads.
     let pieces = tmp.path().join("pieces");
-    let r = train(&cfg, &pieces, false, &AtomicBool::new(true), Show::Quiet).unwrap();
+    let r = train(
+        &cfg,
+        &RunDir::new(&pieces),
+        false,
+        &AtomicBool::new(true),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
     assert!(r.interrupted && r.steps < 2500);
-    let r = train(&cfg, &pieces, true, &AtomicBool::new(true), Show::Quiet).unwrap();
+    let r = train(
+        &cfg,
+        &RunDir::new(&pieces),
+        true,
+        &AtomicBool::new(true),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
     assert!(r.interrupted && r.steps < 2500);
-    let r = train_on(&cfg, &pieces, true, &AtomicBool::new(false), Show::Quiet, 2).unwrap();
+    let r = train(
+        &cfg,
+        &RunDir::new(&pieces),
+        true,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        2,
+    )
+    .unwrap();
     assert_eq!(r.steps, 2500);
     for f in ["actor.veer", "metrics.csv", "checkpoint.bin"] {
         assert_eq!(
@@ -122,9 +157,25 @@ fn interrupted_runs_resume_bit_identically() {
         );
     }
     // A fresh run refuses to overwrite, and a resume with another config is refused.
-    assert!(train(&cfg, &pieces, false, &AtomicBool::new(false), Show::Quiet).is_err());
+    assert!(train(
+        &cfg,
+        &RunDir::new(&pieces),
+        false,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1
+    )
+    .is_err());
     let other = TrainConfig { seed: 10, ..cfg };
-    assert!(train(&other, &pieces, true, &AtomicBool::new(false), Show::Quiet).is_err());
+    assert!(train(
+        &other,
+        &RunDir::new(&pieces),
+        true,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1
+    )
+    .is_err());
 }
 
 #[test]
@@ -141,10 +192,26 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     let mut outputs = Vec::new();
     for name in ["a", "b"] {
         let dir = tmp.path().join(name);
-        let r = train(&base, &dir, false, &AtomicBool::new(false), Show::Quiet).unwrap();
+        let r = train(
+            &base,
+            &RunDir::new(&dir),
+            false,
+            &AtomicBool::new(false),
+            Show::Quiet,
+            1,
+        )
+        .unwrap();
         assert_eq!(r.steps, 1500);
         let plain = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-        let r = train(&qat, &dir, true, &AtomicBool::new(false), Show::Quiet).unwrap();
+        let r = train(
+            &qat,
+            &RunDir::new(&dir),
+            true,
+            &AtomicBool::new(false),
+            Show::Quiet,
+            1,
+        )
+        .unwrap();
         assert_eq!(r.steps, 2500);
         let tuned = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
         // The plain part of the history is kept as it was.
@@ -166,10 +233,11 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     };
     let err = train(
         &rewrite,
-        &tmp.path().join("a"),
+        &RunDir::new(tmp.path().join("a")),
         true,
         &AtomicBool::new(false),
         Show::Quiet,
+        1,
     )
     .unwrap_err();
     assert!(err.to_string().contains("not yet trained"), "{err}");
@@ -186,11 +254,27 @@ fn a_run_validated_during_warm_up_resumes() {
         ..config(&pool, &val, EnvKind::Scenarios, 250)
     };
     let dir = tmp.path().join("warm");
-    train(&cfg, &dir, false, &AtomicBool::new(false), Show::Quiet).unwrap();
+    train(
+        &cfg,
+        &RunDir::new(&dir),
+        false,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert!(csv.lines().nth(1).unwrap().ends_with("NaN,NaN"), "{csv}");
     let more = TrainConfig { steps: 600, ..cfg };
-    let r = train(&more, &dir, true, &AtomicBool::new(false), Show::Quiet).unwrap();
+    let r = train(
+        &more,
+        &RunDir::new(&dir),
+        true,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
     assert_eq!(r.steps, 600);
 }
 
@@ -202,7 +286,15 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
     let (pool, val) = fixtures(tmp.path());
     let cfg = config(&pool, &val, EnvKind::Baseline, 400);
     let dir = tmp.path().join("run");
-    train(&cfg, &dir, false, &AtomicBool::new(false), Show::Quiet).unwrap();
+    train(
+        &cfg,
+        &RunDir::new(&dir),
+        false,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
     let more = TrainConfig {
         steps: 800,
         ..cfg.clone()
@@ -228,7 +320,15 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
             "td3.hidden_neurons",
         ),
     ] {
-        let err = train(&edited, &dir, true, &AtomicBool::new(false), Show::Quiet).unwrap_err();
+        let err = train(
+            &edited,
+            &RunDir::new(&dir),
+            true,
+            &AtomicBool::new(false),
+            Show::Quiet,
+            1,
+        )
+        .unwrap_err();
         assert!(
             err.to_string().contains(&format!("trained with {key} =")),
             "{err}"
@@ -242,10 +342,26 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
     let mut bad = good.clone();
     bad[at] = b'9';
     std::fs::write(&ck, &bad).unwrap();
-    let err = train(&more, &dir, true, &AtomicBool::new(false), Show::Quiet).unwrap_err();
+    let err = train(
+        &more,
+        &RunDir::new(&dir),
+        true,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap_err();
     assert!(format!("{err:#}").contains("checksum mismatch"), "{err:#}");
     std::fs::write(&ck, &good).unwrap();
-    train(&more, &dir, true, &AtomicBool::new(false), Show::Quiet).unwrap();
+    train(
+        &more,
+        &RunDir::new(&dir),
+        true,
+        &AtomicBool::new(false),
+        Show::Quiet,
+        1,
+    )
+    .unwrap();
 
     // Bad flag combinations: refused, and the new run directory is not created.
     let fresh = tmp.path().join("fresh");
@@ -266,7 +382,15 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
         (late_qat, "would never start"),
         (no_val, "missing.val"),
     ] {
-        let err = train(&bad, &fresh, false, &AtomicBool::new(false), Show::Quiet).unwrap_err();
+        let err = train(
+            &bad,
+            &RunDir::new(&fresh),
+            false,
+            &AtomicBool::new(false),
+            Show::Quiet,
+            1,
+        )
+        .unwrap_err();
         assert!(format!("{err:#}").contains(msg), "{err:#}");
         assert!(!fresh.exists(), "{msg}: left {}", fresh.display());
     }

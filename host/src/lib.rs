@@ -5,6 +5,7 @@
 //! physical computation is veer-core's; this crate names models, reads and writes scenario files
 //! and summarises evaluations.
 //!
+//! - [`cli`]: the arguments both CLIs take (`--profile`, `--accept-file-preset`, worker counts).
 //! - [`model`]: the three dynamics models by name, and [`with_model!`] dispatch to generic code.
 //! - [`scenario`]: the generator, pool files, the CR-targeted sampler, validation sets, JSON Lines
 //!   and the authors' plain-text layout.
@@ -15,6 +16,7 @@
 // SAFETY comment.
 #![deny(unsafe_code)]
 
+pub mod cli;
 pub mod eval;
 pub mod model;
 pub mod output;

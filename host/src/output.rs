@@ -129,6 +129,11 @@ pub fn write_atomically(
     }
 }
 
+/// [`write_atomically`] of a whole byte string.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomically(path, |w| w.write_all(bytes))
+}
+
 /// Creates the output directory `dir` (and its parents); a path that exists and is not a
 /// directory is an error saying so (not "File exists").
 pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
@@ -251,16 +256,12 @@ impl From<StdoutError> for String {
 mod tests {
     use super::*;
 
-    fn write(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-        write_atomically(path, |w| w.write_all(bytes))
-    }
-
     #[test]
     fn regular_files_are_replaced_and_new_paths_created() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.bin");
-        write(&p, b"one").unwrap();
-        write(&p, b"two").unwrap();
+        write_bytes(&p, b"one").unwrap();
+        write_bytes(&p, b"two").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         // Nothing is left beside it.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
@@ -276,13 +277,13 @@ mod tests {
     fn devices_are_written_in_place_symlinks_followed_directories_refused() {
         use std::os::unix::fs::{symlink, FileTypeExt};
         // /dev/null stays a device; /dev/full reports its full disk.
-        write(Path::new("/dev/null"), b"x").unwrap();
+        write_bytes(Path::new("/dev/null"), b"x").unwrap();
         assert!(std::fs::metadata("/dev/null")
             .unwrap()
             .file_type()
             .is_char_device());
         if Path::new("/dev/full").exists() {
-            let e = write(Path::new("/dev/full"), b"x").unwrap_err();
+            let e = write_bytes(Path::new("/dev/full"), b"x").unwrap_err();
             assert_eq!(e.error.raw_os_error(), Some(28), "{e}"); // ENOSPC
             assert!(std::fs::metadata("/dev/full")
                 .unwrap()
@@ -294,17 +295,17 @@ mod tests {
         std::fs::write(&real, b"old").unwrap();
         let link = dir.path().join("link.txt");
         symlink(&real, &link).unwrap();
-        write(&link, b"new").unwrap();
+        write_bytes(&link, b"new").unwrap();
         assert!(std::fs::symlink_metadata(&link)
             .unwrap()
             .file_type()
             .is_symlink());
         assert_eq!(std::fs::read(&real).unwrap(), b"new");
-        let e = write(dir.path(), b"x").unwrap_err();
+        let e = write_bytes(dir.path(), b"x").unwrap_err();
         assert!(e.to_string().contains("is a directory"), "{e}");
         let dangling = dir.path().join("dangling");
         symlink(dir.path().join("nowhere/x"), &dangling).unwrap();
-        assert!(write(&dangling, b"x").is_err());
+        assert!(write_bytes(&dangling, b"x").is_err());
     }
 
     #[test]

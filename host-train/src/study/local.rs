@@ -1,13 +1,14 @@
 //! Running a study's runs: the shared inputs ([`prepare`]), one run to the end ([`execute`],
 //! what a Slurm task does) and many at a time on one machine ([`run_all`]).
 //!
-//! A run is trained by [`train_on`](crate::train::train_on) in its directory, resumed from its
+//! A run is trained by [`train`](crate::train::train) in its directory, resumed from its
 //! checkpoint when one is there, then its final actor is evaluated and `done.json` written
 //! atomically, last: a run without `done.json` is unfinished whatever else its directory holds.
 //! Training is deterministic, so a run gives the same bits alone, beside others or resumed.
 
 use super::{NoisePoint, Outcome, Run, RunState, Score, Study};
-use crate::train::{train_on, Show};
+use crate::run_dir::RunDir;
+use crate::train::{train, Show};
 use anyhow::{Context, Result};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -34,7 +35,7 @@ pub fn prepare(study: &Study, progress: bool) -> Result<Vec<std::path::PathBuf>>
         let used = |scenarios: bool| {
             study.runs.iter().any(|r| {
                 r.config.model == *model
-                    && (!scenarios || r.config.env == crate::train::EnvKind::Scenarios)
+                    && (!scenarios || r.config.env == crate::config::EnvKind::Scenarios)
             })
         };
         if !used(false) {
@@ -102,9 +103,10 @@ pub fn execute(
         return Ok(Ended::Finished);
     }
     if state != RunState::Trained {
-        veer_host::output::create_dir(&dir)?;
-        let resume = dir.join("checkpoint.bin").exists();
-        let r = train_on(&run.config, &dir, resume, stop, show, threads)
+        let run_dir = RunDir::new(&dir);
+        run_dir.create()?;
+        let resume = run_dir.has_checkpoint();
+        let r = train(&run.config, &run_dir, resume, stop, show, threads)
             .with_context(|| format!("run {}", run.id))?;
         if r.interrupted {
             return Ok(Ended::Interrupted);

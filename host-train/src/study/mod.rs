@@ -53,12 +53,11 @@
 //! Paths in the file are relative to the file; the runs' `config.toml` hold them absolute.
 
 pub mod claims;
-pub mod cli;
 pub mod local;
 pub mod report;
 pub mod slurm;
 
-use crate::train::{EnvKind, TrainConfig};
+use crate::config::{EnvKind, TrainConfig};
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

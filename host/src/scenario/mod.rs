@@ -8,5 +8,6 @@ pub mod jsonl;
 pub mod pool;
 pub mod rng;
 pub mod sampler;
+pub mod source;
 pub mod stats;
 pub mod validation;

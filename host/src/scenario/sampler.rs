@@ -10,12 +10,11 @@
 //! once, as a warning on stderr when the sampler is built (and in [`Sampler::warnings`]);
 //! [`Sampler::target`] is the joint distribution actually sampled, after renormalisation.
 
-use super::format::{FormatError, Record};
+use super::format::FormatError;
 use super::pool::ScenarioFile;
 use super::rng::{below, stream, unit};
 use rand_chacha::ChaCha8Rng;
 use std::fmt;
-use std::path::Path;
 
 /// Errors of distributions, ratios and samplers.
 #[derive(Debug, thiserror::Error)]
@@ -40,6 +39,17 @@ pub enum SamplerError {
     /// Reading the pool failed.
     #[error(transparent)]
     Format(#[from] FormatError),
+}
+
+/// One draw of a [`Sampler`]: a pool record and the cell of the target it was drawn for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Draw {
+    /// The record's index in the pool.
+    pub index: u64,
+    /// Its number of obstacles, 1–3.
+    pub n_obst: u8,
+    /// Its CR hits (CR = hits / cells).
+    pub hits: u16,
 }
 
 /// A target CR distribution: weights over hits = 0..=cells.
@@ -462,8 +472,8 @@ impl Sampler {
         &self.index
     }
 
-    /// Draws a pool record index, with its N_obst and hits, from the sampler's own stream.
-    pub fn draw(&mut self) -> (u64, u8, u16) {
+    /// Draws a pool record from the sampler's own stream.
+    pub fn draw(&mut self) -> Draw {
         let mut rng = self.rng.clone();
         let d = self.draw_with(&mut rng);
         self.rng = rng;
@@ -472,12 +482,12 @@ impl Sampler {
 
     /// The draw of episode `e`: a pure function of (`seed`, `e`) through ChaCha8 stream `e`,
     /// so a training run can resume at any episode without carrying RNG state.
-    pub fn draw_at(&self, seed: u64, e: u64) -> (u64, u8, u16) {
+    pub fn draw_at(&self, seed: u64, e: u64) -> Draw {
         self.draw_with(&mut stream(seed, e))
     }
 
     /// A draw using `rng`.
-    pub fn draw_with(&self, rng: &mut impl rand_chacha::rand_core::Rng) -> (u64, u8, u16) {
+    pub fn draw_with(&self, rng: &mut impl rand_chacha::rand_core::Rng) -> Draw {
         let u = unit(rng);
         // The first N whose cumulative share exceeds u: never one of zero share. u ≥ the last
         // cumulative share only by rounding; then the last N of positive share.
@@ -491,58 +501,11 @@ impl Sampler {
         let hits = cdf[at].0;
         let bucket = self.index.bucket(n + 1, hits);
         let pick = bucket[below(rng, bucket.len() as u64) as usize];
-        (u64::from(pick), (n + 1) as u8, hits as u16)
-    }
-}
-
-/// A pool file and a sampler over it: the training environment's scenario source.
-#[derive(Debug)]
-pub struct PoolSampler {
-    pool: ScenarioFile,
-    sampler: Sampler,
-}
-
-impl PoolSampler {
-    /// Opens `path` (a pool of `model` under `profile`) and builds a sampler (warnings printed once).
-    pub fn open(
-        path: &Path,
-        model: crate::model::ModelKind,
-        profile: veer_core::preset::RiskProfile,
-        cr: &CrDistribution,
-        ratio: &ObstacleRatio,
-        seed: u64,
-    ) -> Result<Self, SamplerError> {
-        let pool = ScenarioFile::open_expecting(path, None, Some(model), profile)?;
-        let sampler = Sampler::new(PoolIndex::build(&pool)?, cr, ratio, seed)?;
-        Ok(PoolSampler { pool, sampler })
-    }
-
-    /// The pool.
-    pub fn pool(&self) -> &ScenarioFile {
-        &self.pool
-    }
-
-    /// The sampler.
-    pub fn sampler(&self) -> &Sampler {
-        &self.sampler
-    }
-
-    /// The next record.
-    pub fn next_record(&mut self) -> Result<Record, FormatError> {
-        let (i, _, _) = self.sampler.draw();
-        self.pool.record(i)
-    }
-
-    /// The next scenario (validated by veer-core).
-    pub fn next_scenario(&mut self) -> Result<veer_core::scenario::Scenario, FormatError> {
-        let (i, _, _) = self.sampler.draw();
-        self.pool
-            .record(i)?
-            .scenario()
-            .map_err(|e| FormatError::BadRecord {
-                index: i,
-                reason: e.to_string(),
-            })
+        Draw {
+            index: u64::from(pick),
+            n_obst: (n + 1) as u8,
+            hits: hits as u16,
+        }
     }
 }
 
@@ -623,8 +586,11 @@ mod tests {
         assert_eq!(t[2].iter().sum::<f64>(), 0.0);
         let mut s = s;
         for _ in 0..100 {
-            let (i, n, h) = s.draw();
-            assert!(n < 3 && ix.bucket(n as usize, h as usize).contains(&(i as u32)));
+            let d = s.draw();
+            assert!(d.n_obst < 3);
+            assert!(ix
+                .bucket(d.n_obst.into(), d.hits.into())
+                .contains(&(d.index as u32)));
         }
         let only3 = ObstacleRatio([0.0, 0.0, 1.0]);
         assert!(matches!(

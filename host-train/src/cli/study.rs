@@ -1,14 +1,16 @@
-//! The `veer-train study` subcommands: arguments and what each prints.
+//! `veer-train study`: the subcommands over [`crate::study`], their arguments and what each
+//! prints.
 
-use super::local::{self, Ended};
-use super::slurm::{self, INTERRUPTED_EXIT};
-use super::{report, RunState, Study};
+use super::args::stop_flag;
+use crate::study::local::{self, Ended};
+use crate::study::slurm::{self, INTERRUPTED_EXIT};
+use crate::study::{read_outcome, report, RunState, Study};
 use crate::train::Show;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use veer_host::cli::check_workers;
 use veer_host::{out, outln};
 
 /// `veer-train study …`.
@@ -255,33 +257,21 @@ fn plan(a: Plan) -> Result<()> {
     Ok(())
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    // SIGINT and SIGTERM (Slurm's preemption, scancel): finish the episode, checkpoint, stop.
-    ctrlc::set_handler(move || {
-        eprintln!("\nstop requested: finishing the current episodes and writing checkpoints …");
-        flag.store(true, Ordering::SeqCst);
-    })
-    .context("installing the signal handler")?;
-    Ok(stop)
-}
+/// SIGINT and SIGTERM (Slurm's preemption, `scancel`): finish the episodes, checkpoint, stop.
+const STOPPING: &str = "stop requested: finishing the current episodes and writing checkpoints …";
 
 fn run_local(a: RunArgs) -> Result<()> {
     let study = a.common.load()?;
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if jobs == 0 || jobs > 4 * cores {
-        bail!("--jobs {jobs}: give 1 to {} (4 per core)", 4 * cores);
-    }
+    check_workers("--jobs", jobs).map_err(anyhow::Error::msg)?;
     // A wrong --only fails before the pools are built.
     let runs = study.select(&a.only)?;
     for p in local::prepare(&study, !a.quiet)? {
         eprintln!("built {}", p.display());
     }
-    let stop = stop_flag()?;
+    let stop = stop_flag(STOPPING)?;
     let r = local::run_all(&study, &runs, jobs, &stop, !a.quiet)?;
     let done = study
         .runs
@@ -323,7 +313,7 @@ impl Interrupted {
 fn task(a: Task) -> Result<()> {
     let study = a.common.load()?;
     let run = slurm::task_run(&study, a.ids.as_deref(), a.index)?;
-    let stop = stop_flag()?;
+    let stop = stop_flag(STOPPING)?;
     let state = study.state(run);
     let dir = study.run_dir(run);
     outln!(
@@ -370,7 +360,7 @@ fn task(a: Task) -> Result<()> {
     });
     match ended? {
         Ended::Finished => {
-            let o = super::read_outcome(&dir).context("done.json unreadable after the run")?;
+            let o = read_outcome(&dir).context("done.json unreadable after the run")?;
             outln!(
                 "run {} finished: {} steps, final validation success {:.4}",
                 run.id,

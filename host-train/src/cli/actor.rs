@@ -1,0 +1,224 @@
+//! `veer-train eval`, `quantize` and `convert`: an actor on a scenario file, to int8, between
+//! formats.
+
+use super::scenarios::open_scenarios;
+#[cfg(feature = "onnx")]
+use crate::export::onnx;
+#[cfg(not(feature = "onnx"))]
+use crate::export::NO_ONNX;
+use crate::export::{actor_bytes, any_actor, read_actor};
+use anyhow::{bail, Result};
+use clap::Args;
+use std::path::PathBuf;
+use veer_core::controller::Controller;
+use veer_host::cli::ReadArgs;
+use veer_host::model::ModelKind;
+use veer_host::output::{refuse_same_file, write_bytes};
+use veer_host::scenario::format as scenario_format;
+use veer_host::{out, outln};
+use veer_sim::sensor::SensorNoise;
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    read: ReadArgs,
+    /// The actor: a veer f32 weights file (VEERACTR, .veer), an int8 actor (VEERQACT, .q8; told
+    /// apart by the magic bytes) or an ONNX model (.onnx).
+    actor: PathBuf,
+    /// Scenario file (validation set or pool) to evaluate on.
+    #[arg(long)]
+    scenarios: PathBuf,
+    /// Evaluate only the first N scenarios.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Draw the trajectories of the first N scenarios as PNGs.
+    #[arg(long, default_value_t = 0)]
+    plot: usize,
+    /// Directory for the PNGs (default: beside the actor).
+    #[arg(long)]
+    plot_dir: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// Input actor (.veer or .onnx).
+    input: PathBuf,
+    /// Output actor (.veer or .onnx); written atomically.
+    #[arg(long)]
+    out: PathBuf,
+    /// Model name for an ONNX input (ONNX files carry none): point-mass, robot or kvlcc2.
+    #[arg(long, value_enum)]
+    model: Option<ModelKind>,
+}
+
+#[derive(Args, Debug)]
+pub struct QuantizeArgs {
+    #[command(flatten)]
+    read: ReadArgs,
+    /// The f32 actor (.veer or .onnx).
+    actor: PathBuf,
+    /// Scenario file (e.g. the model's validation set) whose episodes, driven by the f32 actor,
+    /// give the calibration observations.
+    #[arg(long)]
+    calibrate: PathBuf,
+    /// Output int8 actor (VEERQACT, e.g. actor.q8); written atomically.
+    #[arg(long)]
+    out: PathBuf,
+    /// Calibrate on the first N scenarios only.
+    #[arg(long)]
+    limit: Option<usize>,
+}
+
+pub(super) fn eval(a: EvalArgs) -> Result<()> {
+    let file = open_scenarios(&a.scenarios, a.read.rules())?;
+    let (model, profile) = (file.header().model, a.read.profile());
+    let bytes = actor_bytes(&a.actor, model)?;
+    let actor = any_actor(&bytes)?;
+    let mut records = file.read_all()?;
+    if let Some(n) = a.limit {
+        records.truncate(n);
+    }
+    let scenarios = scenario_format::scenarios(&records)
+        .map_err(|e| e.in_file(file.header().kind.name(), &a.scenarios))?;
+    let cells = file.header().cells();
+    let summary = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
+        &Controller::new(actor, m)?,
+        &records,
+        &scenarios,
+        cells
+    ))?;
+    outln!(
+        "{} scenarios of {} ({})",
+        records.len(),
+        a.scenarios.display(),
+        model.name()
+    );
+    out!("{}", summary.table());
+    if a.plot > 0 {
+        let dir = a.plot_dir.clone().unwrap_or_else(|| {
+            a.actor
+                .parent()
+                .map(|p| p.to_path_buf())
+                .unwrap_or_default()
+        });
+        veer_host::output::create_dir(&dir)?;
+        for (i, (r, scenario)) in records.iter().zip(&scenarios).take(a.plot).enumerate() {
+            let (res, trace) = veer_host::with_model!(model, profile, |m| veer_sim::batch::trace(
+                &Controller::new(actor, m)?,
+                scenario,
+                &SensorNoise::NONE,
+                0,
+                i
+            ))?;
+            let path = dir.join(format!("trajectory-{i:04}.png"));
+            let title = format!(
+                "scenario {i}: N_obst {}, CR {}/{} — {:?} at {:.1} s, min distance {:.2} m",
+                r.n_obst, r.hits, cells, res.outcome, res.time, res.min_distance
+            );
+            veer_host::plot::trajectories(
+                &path,
+                &veer_host::plot::TrajectoryPlot {
+                    title,
+                    r_coll: file.header().preset().collision_distance(),
+                    trace: &trace,
+                },
+            )?;
+            outln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
+    use crate::quantize;
+    refuse_same_file(&a.out, [a.actor.as_path(), a.calibrate.as_path()])?;
+    let file = open_scenarios(&a.calibrate, a.read.rules())?;
+    let (model, profile) = (file.header().model, a.read.profile());
+    let mut actor = read_actor(&a.actor, Some(model))?;
+    if actor.model.is_empty() {
+        actor.model = model.name().into();
+    }
+    if actor.model != model.name() {
+        bail!(
+            "{}: the actor is for {:?}, the calibration set {} holds {} scenarios",
+            a.actor.display(),
+            actor.model,
+            a.calibrate.display(),
+            model.name()
+        );
+    }
+    let f32_bytes = actor.to_weights_file()?;
+    let f32_actor = any_actor(&f32_bytes)?;
+    let mut records = file.read_all()?;
+    if let Some(n) = a.limit {
+        records.truncate(n);
+    }
+    let scenarios = scenario_format::scenarios(&records)
+        .map_err(|e| e.in_file(file.header().kind.name(), &a.calibrate))?;
+    let calibration = veer_host::with_model!(model, profile, |m| quantize::collect_observations(
+        &m, &scenarios, &f32_actor
+    ))?;
+    if quantize::on_int8_grid(&actor) {
+        outln!(
+            "weights on their int8 grid (quantization-aware training): one scale per layer input"
+        );
+    }
+    let q8 = quantize::quantize(&actor, &calibration)?;
+    write_bytes(&a.out, &q8)?;
+    let acc = quantize::accuracy(&f32_bytes, &q8, &calibration)?;
+    outln!(
+        "calibrated on {} observations from {} episodes of {}",
+        calibration.len(),
+        records.len(),
+        a.calibrate.display()
+    );
+    outln!("wrote {} ({} bytes)", a.out.display(), q8.len());
+    outln!(
+        "|a_int8 - a_f32| over the calibration observations: max {:.5}, mean {:.6}",
+        acc.max_abs,
+        acc.mean_abs
+    );
+    let q8_actor = any_actor(&q8)?;
+    let cells = file.header().cells();
+    for (name, p) in [("f32", f32_actor), ("int8", q8_actor)] {
+        let s = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
+            &Controller::new(p, m)?,
+            &records,
+            &scenarios,
+            cells
+        ))?;
+        outln!(
+            "success on {}: {name} {:.4}",
+            a.calibrate.display(),
+            s.overall.ratio()
+        );
+    }
+    Ok(())
+}
+
+pub(super) fn convert(a: ConvertArgs) -> Result<()> {
+    refuse_same_file(&a.out, [a.input.as_path()])?;
+    let mut actor = read_actor(&a.input, a.model)?;
+    if let Some(m) = a.model {
+        actor.model = m.name().into();
+    }
+    let bytes = if a.out.extension().is_some_and(|e| e == "onnx") {
+        #[cfg(not(feature = "onnx"))]
+        bail!("{}: {NO_ONNX}", a.out.display());
+        #[cfg(feature = "onnx")]
+        onnx::export(&actor)?
+    } else {
+        if actor.model.is_empty() {
+            bail!("an ONNX actor carries no model name: give --model");
+        }
+        actor.to_weights_file()?
+    };
+    write_bytes(&a.out, &bytes)?;
+    outln!(
+        "wrote {} ({} bytes, widths {:?})",
+        a.out.display(),
+        bytes.len(),
+        actor.widths
+    );
+    Ok(())
+}

@@ -1,0 +1,339 @@
+//! `veer-train train`: the training loop around [`crate::td3`].
+//!
+//! One environment step per control period, one TD3 update per step (after warm-up), validation
+//! on the model's fixed validation set every `validate_every` steps, `metrics.csv` and a learning
+//! curve PNG in the run directory ([`RunDir`]), checkpoints written atomically.
+//!
+//! # Determinism and resume
+//! Episode e draws its scenario from ChaCha8 stream e of the run's seed (the pool sampler and the
+//! baseline box are index-based), and TD3 carries its own RNG, so the whole run is a function of
+//! the config. Checkpoints are taken at episode boundaries (every `checkpoint_every` steps, at
+//! Ctrl-C and at the end), where the environment's state is just the episode counter: resuming
+//! from one continues bit-identically (tested). A run stopped by its step budget mid-episode
+//! resumes with that episode started afresh.
+
+mod checkpoint;
+mod env;
+
+use self::checkpoint::{Checkpoint, LoopState};
+use self::env::Env;
+use crate::config::{self, EnvKind, TrainConfig};
+#[cfg(feature = "onnx")]
+use crate::export::onnx;
+use crate::export::ActorParams;
+use crate::run_dir::{MetricsRow, RunDir};
+use crate::td3::Td3;
+use anyhow::{bail, ensure, Result};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+use veer_core::controller::Controller;
+use veer_core::dynamics::Dynamics;
+use veer_host::scenario::validation::ValidationSet;
+
+/// How a training run shows its progress.
+#[derive(Debug, Clone, Copy)]
+pub enum Show<'a> {
+    /// A progress bar on stderr.
+    Bar,
+    /// Nothing.
+    Quiet,
+    /// The step count, stored every 1000 steps (a study's progress view over many runs).
+    Steps(&'a AtomicU64),
+}
+
+/// Outcome of [`train`].
+#[derive(Debug)]
+pub struct TrainReport {
+    /// Steps done.
+    pub steps: u64,
+    /// Episodes done.
+    pub episodes: u64,
+    /// Whether the run stopped early on request (Ctrl-C).
+    pub interrupted: bool,
+    /// The last validation.
+    pub last: Option<MetricsRow>,
+    /// Environment steps per second of this invocation (including validation).
+    pub steps_per_second: f64,
+}
+
+/// Trains per `cfg` in `dir`; with `resume`, continues from its checkpoint. Stops at an episode
+/// boundary with a checkpoint when `stop` becomes true. The updates run on `threads` threads (1
+/// or 2, [`Td3::set_threads`]): the same bits either way, so a run may resume with another count.
+pub fn train(
+    cfg: &TrainConfig,
+    dir: &RunDir,
+    resume: bool,
+    stop: &AtomicBool,
+    show: Show<'_>,
+    threads: usize,
+) -> Result<TrainReport> {
+    check(cfg)?;
+    veer_host::with_model!(cfg.model, cfg.profile, |m| run(
+        m, cfg, dir, resume, stop, show, threads
+    ))
+}
+
+/// The training loop: set up (or resume), then step, update, validate and checkpoint.
+fn run<D: Dynamics + Clone + Sync>(
+    model: D,
+    cfg: &TrainConfig,
+    dir: &RunDir,
+    resume: bool,
+    stop: &AtomicBool,
+    show: Show<'_>,
+    threads: usize,
+) -> Result<TrainReport> {
+    let resumed = if resume {
+        Some(resume_from(dir, cfg)?)
+    } else if dir.has_checkpoint() {
+        bail!(
+            "{} already holds a run; use --resume to continue it or choose another --out",
+            dir.path().display()
+        );
+    } else {
+        None
+    };
+    let validation = ValidationSet::load(&cfg.validation, cfg.model, cfg.profile)?;
+    // The environment's streams come from a seed of their own, so that they never coincide with
+    // TD3's (seeded with the run seed itself).
+    let mut env = Env::new(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
+    let (mut td3, mut p) = learner(&model, cfg, resumed, threads)?;
+    // Only now, with every input checked, does the run directory get its files: a run that
+    // fails to start leaves nothing behind.
+    dir.create()?;
+    dir.write_config(cfg)?;
+
+    let bar = progress_bar(show, cfg.steps, p.step)?;
+    let (start, start_step) = (Instant::now(), p.step);
+    let mut next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
+    let mut interrupted = false;
+    'episodes: while p.step < cfg.steps {
+        let mut obs = env.reset(p.episodes)?;
+        loop {
+            td3.set_quantization_aware(cfg.qat_from.is_some_and(|s| p.step >= s));
+            let a = td3.explore(&obs);
+            let st = env.step(a)?;
+            td3.store(&obs, a, st.reward, &st.obs, st.terminal);
+            // One update per step after the warm-up (SPEC §8), as in Fujimoto's code.
+            if td3.warmed_up() {
+                for _ in 0..cfg.td3.updates_per_step {
+                    if let Some(l) = td3.update() {
+                        p.loss_sum[0] += f64::from(l.critic);
+                        p.loss_count.0 += 1;
+                        if let Some(actor) = l.actor {
+                            p.loss_sum[1] += f64::from(actor);
+                            p.loss_count.1 += 1;
+                        }
+                    }
+                }
+            }
+            p.step += 1;
+            if p.step % 1000 == 0 {
+                bar.set_position(p.step);
+                if let Show::Steps(count) = show {
+                    count.store(p.step, Ordering::Relaxed);
+                }
+            }
+            if p.step % cfg.validate_every == 0 {
+                let row = validate(&model, &td3, &validation, &p)?;
+                bar.set_message(format!(
+                    "episodes {} · validation success {:.3}",
+                    p.episodes, row.success
+                ));
+                p.metrics.push(row);
+                p.loss_sum = [0.0; 2];
+                p.loss_count = (0, 0);
+                write_outputs(dir, cfg, &td3, &p)?;
+            }
+            if st.done {
+                p.episodes += 1;
+                break;
+            }
+            if p.step >= cfg.steps {
+                break 'episodes;
+            }
+            obs = st.obs;
+        }
+        if stop.load(Ordering::SeqCst) {
+            interrupted = true;
+            checkpoint::save(dir, cfg, &td3, &p)?;
+            break;
+        }
+        if p.step >= next_checkpoint {
+            checkpoint::save(dir, cfg, &td3, &p)?;
+            next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
+        }
+    }
+    if !interrupted {
+        checkpoint::save(dir, cfg, &td3, &p)?;
+        write_outputs(dir, cfg, &td3, &p)?;
+        // Built without ONNX (`--no-default-features`): the weights file alone.
+        #[cfg(feature = "onnx")]
+        dir.write(RunDir::ACTOR_ONNX, &onnx::export(&actor_params(cfg, &td3))?)?;
+    }
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    Ok(TrainReport {
+        steps: p.step,
+        episodes: p.episodes,
+        interrupted,
+        last: p.metrics.last().cloned(),
+        steps_per_second: (p.step - start_step) as f64 / secs.max(1e-9),
+    })
+}
+
+/// The checks on `cfg` that need no file.
+fn check(cfg: &TrainConfig) -> Result<()> {
+    ensure!(
+        cfg.validate_every > 0 && cfg.checkpoint_every > 0,
+        "validate_every and checkpoint_every must be positive"
+    );
+    cfg.td3.validate()?;
+    if let Some(q) = cfg.qat_from.filter(|&q| q >= cfg.steps) {
+        bail!(
+            "--qat-from {q} is not below --steps {}: quantization-aware training would never start",
+            cfg.steps
+        );
+    }
+    if let (EnvKind::Baseline, Some(pool)) = (cfg.env, &cfg.pool) {
+        bail!(
+            "--pool {} is for --env scenarios: the baseline environment draws its own scenarios in the box",
+            pool.display()
+        );
+    }
+    Ok(())
+}
+
+/// A checkpoint to resume from, with the `qat_from` it was trained under.
+struct Resumed {
+    checkpoint: Checkpoint,
+    qat_from: Option<u64>,
+}
+
+/// The checkpoint of `dir`, held to `cfg`: the checkpoint's own configuration (version 2) is the
+/// truth, and the one in force (config.toml and the flags) must equal it but for the step
+/// budget and --qat-from.
+fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
+    let saved = dir.config()?;
+    let checkpoint = checkpoint::load(dir)?;
+    let trained = checkpoint.config.clone().unwrap_or(saved);
+    let want = TrainConfig {
+        steps: cfg.steps,
+        qat_from: cfg.qat_from,
+        ..trained.clone()
+    };
+    if let Some((key, here, there)) = config::difference(cfg, &want) {
+        bail!(
+            "the run in {} was trained with {key} = {there}, but {here} is in force ({} or the flags): resume with the configuration it was trained under (only --steps may grow, --qat-from may move)",
+            dir.path().display(),
+            dir.file(RunDir::CONFIG).display()
+        );
+    }
+    ensure!(
+        *checkpoint.td3.hyperparameters() == cfg.td3,
+        "{}: the TD3 state was trained with other hyperparameters than [td3] of {}",
+        dir.file(RunDir::CHECKPOINT).display(),
+        dir.file(RunDir::CONFIG).display()
+    );
+    Ok(Resumed {
+        checkpoint,
+        qat_from: trained.qat_from,
+    })
+}
+
+/// TD3 and the loop state: new, or resumed (checked against the model and `cfg`).
+fn learner<D: Dynamics>(
+    model: &D,
+    cfg: &TrainConfig,
+    resumed: Option<Resumed>,
+    threads: usize,
+) -> Result<(Td3, LoopState)> {
+    let obs_dim = veer_core::observation::Observation::len_for(model.preset());
+    let (mut td3, p, saved_qat_from) = match resumed {
+        Some(r) => (r.checkpoint.td3, r.checkpoint.state, Some(r.qat_from)),
+        None => (
+            Td3::new(obs_dim, cfg.td3.clone(), cfg.seed)?,
+            LoopState::default(),
+            None,
+        ),
+    };
+    ensure!(
+        td3.obs_dim() == obs_dim,
+        "checkpoint has observation size {}, the model {obs_dim}",
+        td3.obs_dim()
+    );
+    td3.set_threads(threads)?;
+    // Moving the start of quantization-aware training must not rewrite steps already trained.
+    if let Some(old) = saved_qat_from.filter(|&old| old != cfg.qat_from) {
+        let trained = |s: Option<u64>| s.is_some_and(|s| s < p.step);
+        ensure!(
+            !trained(old) && !trained(cfg.qat_from),
+            "--qat-from can only move within steps not yet trained (the checkpoint is at step {})",
+            p.step
+        );
+    }
+    Ok((td3, p))
+}
+
+fn progress_bar(show: Show<'_>, steps: u64, at: u64) -> Result<indicatif::ProgressBar> {
+    if !matches!(show, Show::Bar) {
+        return Ok(indicatif::ProgressBar::hidden());
+    }
+    let b = indicatif::ProgressBar::new(steps);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} steps {per_sec} · {msg}",
+        )?
+        .progress_chars("=> "),
+    );
+    b.set_position(at);
+    Ok(b)
+}
+
+fn actor_params(cfg: &TrainConfig, td3: &Td3) -> ActorParams {
+    ActorParams {
+        model: cfg.model.name().to_string(),
+        widths: td3.actor_widths(),
+        params: td3.actor_params(),
+    }
+}
+
+/// The validation of the current actor: a row of `metrics.csv`.
+fn validate<D: Dynamics + Clone + Sync>(
+    model: &D,
+    td3: &Td3,
+    validation: &ValidationSet,
+    p: &LoopState,
+) -> Result<MetricsRow> {
+    let controller = Controller::new(td3, model.clone())?;
+    let s = veer_sim::batch::evaluate(
+        &controller,
+        validation.records(),
+        validation.scenarios(),
+        validation.header().cells(),
+    )?;
+    let mean = |sum: f64, n: u64| if n == 0 { f64::NAN } else { sum / n as f64 };
+    Ok(MetricsRow {
+        step: p.step,
+        episodes: p.episodes,
+        success: s.overall.ratio(),
+        success_n: [s.per_n[0].ratio(), s.per_n[1].ratio(), s.per_n[2].ratio()],
+        success_cr: std::array::from_fn(|b| s.per_bin[b].ratio()),
+        critic_loss: mean(p.loss_sum[0], p.loss_count.0),
+        actor_loss: mean(p.loss_sum[1], p.loss_count.1),
+    })
+}
+
+/// metrics.csv, the learning curve and the latest actor, each written atomically.
+fn write_outputs(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, p: &LoopState) -> Result<()> {
+    dir.write_metrics(&p.metrics)?;
+    if !p.metrics.is_empty() {
+        let label = match cfg.env {
+            EnvKind::Scenarios => format!("{} {} {}", cfg.model.name(), cfg.cr_dist, cfg.obstacles),
+            EnvKind::Baseline => format!("{} baseline box", cfg.model.name()),
+        };
+        let points = p.metrics.iter().map(|r| (r.step, r.success)).collect();
+        veer_host::plot::learning_curves(&dir.file(RunDir::CURVE), &[(label, points)])?;
+    }
+    dir.write(RunDir::ACTOR, &actor_params(cfg, td3).to_weights_file()?)
+}
