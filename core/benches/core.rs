@@ -97,5 +97,33 @@ fn benches(c: &mut Criterion) {
     }
 }
 
-criterion_group!(core_benches, benches);
+/// A 3-obstacle KVLCC2 scenario (the ship's own `authors` profile): the tanker at 7 m/s, a
+/// head-on, a crossing and an overtaken obstacle, all within the 840 s horizon.
+fn ship_three_obstacles() -> Scenario {
+    Scenario::new(
+        State::new(0.0, 0.0, 0.0, 7.0, 0.0, 1e-3),
+        &[
+            Obstacle::new(6500.0, 300.0, PI, 4.0).unwrap(),
+            Obstacle::new(3000.0, -3500.0, 0.5 * PI, 5.0).unwrap(),
+            Obstacle::new(1500.0, 600.0, 0.2, 2.0).unwrap(),
+        ],
+    )
+    .unwrap()
+}
+
+fn ship_risk(c: &mut Criterion) {
+    let ship = Kvlcc2::default();
+    let s = ship_three_obstacles();
+    let grid = Grid::default();
+    println!(
+        "ship bench scenario ({}): {} of 121 grid actions collide",
+        ship.preset.profile.name(),
+        collision_risk(&ship, &s, &grid).hits
+    );
+    c.bench_function("risk/authors/kvlcc2-3-obstacles", |b| {
+        b.iter(|| collision_risk(&ship, black_box(&s), &grid))
+    });
+}
+
+criterion_group!(core_benches, benches, ship_risk);
 criterion_main!(core_benches);
