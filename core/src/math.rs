@@ -11,6 +11,8 @@
 
 use core::f32::consts::PI;
 
+pub(crate) mod lanes;
+
 /// sin x.
 #[inline]
 pub fn sin(x: f32) -> f32 {

@@ -106,7 +106,7 @@
 //! **2 sub-steps** (≤ 1.8e-5 L over 1400 s in all three cases, 8 force evaluations per step).
 
 use super::{rk4, Dynamics};
-use crate::math::{abs, atan2, cos, deg, exp, sin, sqrt};
+use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
 use crate::preset::{Interval, Preset, RiskProfile};
 use crate::state::State;
 use core::f32::consts::PI;
@@ -339,45 +339,72 @@ impl Default for Kvlcc2 {
     }
 }
 
-/// The scalar the force model is evaluated in: f32 for the model itself, f64 only for the
-/// tight reference of the sub-step accuracy test.
+/// The scalar the force model is evaluated in: f32 for the model itself, [`Lanes`] of f32 for
+/// the collision-risk roll-outs, f64 only for the tight reference of the sub-step accuracy test.
+///
+/// Comparisons are selects ([`Real::if_gt`], [`Real::max`], [`Real::min`]) rather than `if`, so
+/// that one definition of the equations serves a scalar and a lane of `L` values alike.
 trait Real:
     Copy
-    + PartialOrd
+    + From<f32>
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
     + Div<Output = Self>
     + Neg<Output = Self>
 {
-    fn c(x: f32) -> Self;
+    fn c(x: f32) -> Self {
+        Self::from(x)
+    }
     fn sin(self) -> Self;
     fn cos(self) -> Self;
+    /// (sin, cos); the lanes share one argument reduction.
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     fn sqrt(self) -> Self;
     fn exp(self) -> Self;
     fn abs(self) -> Self;
     fn atan2(self, x: Self) -> Self;
-    fn max(self, other: Self) -> Self {
-        if self >= other {
-            self
-        } else {
-            other
+    /// `if self > than { then } else { otherwise }`, per lane.
+    fn if_gt(self, than: Self, then: Self, otherwise: Self) -> Self;
+    /// `if self >= other { self } else { other }`, per lane.
+    fn max(self, other: Self) -> Self;
+    /// `if self <= other { self } else { other }`, per lane.
+    fn min(self, other: Self) -> Self;
+}
+
+/// The comparisons of [`Real`] for a `PartialOrd` scalar.
+macro_rules! scalar_selects {
+    () => {
+        #[inline]
+        fn if_gt(self, than: Self, then: Self, otherwise: Self) -> Self {
+            if self > than {
+                then
+            } else {
+                otherwise
+            }
         }
-    }
-    fn min(self, other: Self) -> Self {
-        if self <= other {
-            self
-        } else {
-            other
+        #[inline]
+        fn max(self, other: Self) -> Self {
+            if self >= other {
+                self
+            } else {
+                other
+            }
         }
-    }
+        #[inline]
+        fn min(self, other: Self) -> Self {
+            if self <= other {
+                self
+            } else {
+                other
+            }
+        }
+    };
 }
 
 impl Real for f32 {
-    #[inline]
-    fn c(x: f32) -> Self {
-        x
-    }
     #[inline]
     fn sin(self) -> Self {
         sin(self)
@@ -402,13 +429,11 @@ impl Real for f32 {
     fn atan2(self, x: Self) -> Self {
         atan2(self, x)
     }
+    scalar_selects!();
 }
 
 #[cfg(test)]
 impl Real for f64 {
-    fn c(x: f32) -> Self {
-        f64::from(x)
-    }
     fn sin(self) -> Self {
         libm::sin(self)
     }
@@ -426,6 +451,127 @@ impl Real for f64 {
     }
     fn atan2(self, x: Self) -> Self {
         libm::atan2(self, x)
+    }
+    scalar_selects!();
+}
+
+/// `L` f32 values evaluated together: every operation is an index loop over the lanes (which
+/// LLVM vectorises), every function is [`crate::math::lanes`], the lane form of
+/// [`crate::math`] with the same bits per lane.
+#[derive(Debug, Clone, Copy)]
+struct Lanes<const L: usize>([f32; L]);
+
+impl<const L: usize> From<f32> for Lanes<L> {
+    #[inline(always)]
+    fn from(x: f32) -> Self {
+        Lanes([x; L])
+    }
+}
+
+impl<const L: usize> Lanes<L> {
+    /// `f(a, b)` lane by lane.
+    #[inline(always)]
+    fn zip(self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        let mut out = self.0;
+        for (o, &b) in out.iter_mut().zip(&b.0) {
+            *o = f(*o, b);
+        }
+        Lanes(out)
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for Lanes<L> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, b: Self) -> Self {
+                self.zip(b, |a, b| a $op b)
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const L: usize> Neg for Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Lanes(self.0.map(|a| -a))
+    }
+}
+
+impl<const L: usize> Real for Lanes<L> {
+    #[inline(always)]
+    fn sin(self) -> Self {
+        Lanes(lanes::sin(&self.0))
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        Lanes(lanes::cos(&self.0))
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = lanes::sin_cos(&self.0);
+        (Lanes(s), Lanes(c))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Lanes(lanes::sqrt(&self.0))
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        Lanes(lanes::exp(&self.0))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Lanes(lanes::abs(&self.0))
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        Lanes(lanes::atan2(&self.0, &x.0))
+    }
+    #[inline(always)]
+    fn if_gt(self, than: Self, then: Self, otherwise: Self) -> Self {
+        let mut out = otherwise.0;
+        for (((o, &a), &b), &t) in out.iter_mut().zip(&self.0).zip(&than.0).zip(&then.0) {
+            *o = if a > b { t } else { *o };
+        }
+        Lanes(out)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.zip(other, |a, b| if a >= b { a } else { b })
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.zip(other, |a, b| if a <= b { a } else { b })
+    }
+}
+
+/// The held input of a roll-out, with the sine and cosine of the rudder angle taken once.
+struct Held<T> {
+    /// Propeller revolutions n_P, 1/s.
+    n: T,
+    /// Rudder angle δ, rad.
+    delta: T,
+    /// sin δ.
+    sin_delta: T,
+    /// cos δ.
+    cos_delta: T,
+}
+
+impl<T: Real> Held<T> {
+    fn new(n: T, delta: T) -> Self {
+        Held {
+            n,
+            delta,
+            sin_delta: delta.sin(),
+            cos_delta: delta.cos(),
+        }
     }
 }
 
@@ -498,13 +644,21 @@ impl Kvlcc2 {
     /// Hydrodynamic forces (X, Y, N) at body velocities (u, v, r) under `input`: surge and sway
     /// force (N) and yaw moment about midship (N m), hull + propeller + rudder.
     pub fn forces(&self, u: f32, v: f32, r: f32, input: &Kvlcc2Input) -> (f32, f32, f32) {
-        self.forces_in(&self.derived(), [u, v, r], input.n_p, input.delta)
+        self.forces_in(
+            &self.derived(),
+            [u, v, r],
+            &Held::new(input.n_p, input.delta),
+        )
     }
 
     /// Body accelerations (u̇, v̇, ṙ) at body velocities (u, v, r) under `input` (the motion
     /// equations of the module doc, sway/yaw solved exactly).
     pub fn accelerations(&self, u: f32, v: f32, r: f32, input: &Kvlcc2Input) -> (f32, f32, f32) {
-        self.accel_in(&self.derived(), [u, v, r], input.n_p, input.delta)
+        self.accel_in(
+            &self.derived(),
+            [u, v, r],
+            &Held::new(input.n_p, input.delta),
+        )
     }
 
     /// Ship mass m = ρ∇, kg.
@@ -512,22 +666,23 @@ impl Kvlcc2 {
         self.params.rho * self.params.displacement
     }
 
-    fn forces_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], n: T, delta: T) -> (T, T, T) {
+    fn forces_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let p = &self.params;
         let c = T::c;
         let (zero, one) = (c(0.0), c(1.0));
         let l = c(p.l_pp);
         let [u, v, r] = nu;
+        let (n, delta) = (held.n, held.delta);
 
         // Hull; v' = r' = 0 at (near) rest and |r'| ≤ r'_max, see the module doc.
         let u2 = u * u + v * v;
         let speed = u2.sqrt();
-        let (vp, rp) = if speed > c(p.u_min) {
-            let r_max = c(p.r_prime_max);
-            (v / speed, (r * l / speed).max(-r_max).min(r_max))
-        } else {
-            (zero, zero)
-        };
+        let r_max = c(p.r_prime_max);
+        let moving = |x: T| speed.if_gt(c(p.u_min), x, zero);
+        let (vp, rp) = (
+            moving(v / speed),
+            moving((r * l / speed).max(-r_max).min(r_max)),
+        );
         let (vp2, rp2) = (vp * vp, rp * rp);
         let x_h = k.q_force
             * u2
@@ -556,11 +711,7 @@ impl Kvlcc2 {
         // Propeller: wake, then thrust without dividing by n_P.
         let beta = (-v).atan2(u);
         let beta_p = beta - c(p.x_p) * rp;
-        let c_2 = c(if beta_p > zero {
-            p.c_2_plus
-        } else {
-            p.c_2_minus
-        });
+        let c_2 = beta_p.if_gt(zero, c(p.c_2_plus), c(p.c_2_minus));
         let one_minus_wp =
             c(1.0 - p.w_p0) * (one + (one - (-c(p.c_1) * beta_p.abs()).exp()) * (c_2 - one));
         let u_p = one_minus_wp * u;
@@ -574,15 +725,11 @@ impl Kvlcc2 {
         let u_r = c(p.epsilon) * (k.eta * jet * jet + (one - k.eta) * u_p * u_p).sqrt();
         // U β_R = U β − l'_R L r, without r' = rL/U.
         let u_beta_r = speed * beta - c(p.l_r) * l * r;
-        let gamma_r = c(if u_beta_r > zero {
-            p.gamma_r_plus
-        } else {
-            p.gamma_r_minus
-        });
+        let gamma_r = u_beta_r.if_gt(zero, c(p.gamma_r_plus), c(p.gamma_r_minus));
         let v_r = gamma_r * u_beta_r;
         let alpha_r = delta - v_r.atan2(u_r);
         let f_n = k.q_rudder * (u_r * u_r + v_r * v_r) * alpha_r.sin();
-        let (sd, cd) = (delta.sin(), delta.cos());
+        let (sd, cd) = (held.sin_delta, held.cos_delta);
         let x_r = -(c(1.0 - p.t_r) * f_n * sd);
         let y_r = -(c(1.0 + p.a_h) * f_n * cd);
         let n_r = -(k.lever * f_n * cd);
@@ -590,9 +737,9 @@ impl Kvlcc2 {
         (x_h + x_r + x_p, y_h + y_r, n_h + n_r)
     }
 
-    fn accel_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], n: T, delta: T) -> (T, T, T) {
+    fn accel_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let [u, v, r] = nu;
-        let (x, y, m) = self.forces_in(k, nu, n, delta);
+        let (x, y, m) = self.forces_in(k, nu, held);
         let du = (x + k.m_yy * v * r + k.xg_m * r * r) / k.m_xx;
         // [m+m_y, x_G m; x_G m, I_zz] (v̇, ṙ) = (b1, b2), Cramer's rule.
         let b1 = y - k.m_xx * u * r;
@@ -603,10 +750,10 @@ impl Kvlcc2 {
     }
 
     /// Rates of the 6-vector (x, y, ψ, u, v, r).
-    fn rates<T: Real>(&self, k: &Derived<T>, s: &[T; 6], n: T, delta: T) -> [T; 6] {
+    fn rates<T: Real>(&self, k: &Derived<T>, s: &[T; 6], held: &Held<T>) -> [T; 6] {
         let [_, _, psi, u, v, r] = *s;
-        let (du, dv, dr) = self.accel_in(k, [u, v, r], n, delta);
-        let (sp, cp) = (psi.sin(), psi.cos());
+        let (du, dv, dr) = self.accel_in(k, [u, v, r], held);
+        let (sp, cp) = psi.sin_cos();
         [u * cp - v * sp, u * sp + v * cp, r, du, dv, dr]
     }
 }
@@ -629,16 +776,49 @@ impl Dynamics for Kvlcc2 {
     /// `substeps` classical RK4 steps of `preset.dt / substeps` over (x, y, ψ, u, v, r).
     fn step(&self, s: &State, input: &Kvlcc2Input) -> State {
         let k = self.derived::<f32>();
+        let held = Held::new(input.n_p, input.delta);
         let n = self.substeps.max(1);
         let h = self.preset.dt / n as f32;
         let mut y = [
             s.pose.x, s.pose.y, s.pose.psi, s.twist.u, s.twist.v, s.twist.r,
         ];
         for _ in 0..n {
-            y = rk4(&y, h, |y| self.rates(&k, y, input.n_p, input.delta));
+            y = rk4(&y, h, |y| self.rates(&k, y, &held));
         }
         let [x, yy, psi, u, v, r] = y;
         State::new(x, yy, psi, u, v, r)
+    }
+
+    /// The same recurrence as [`Dynamics::step`] in lane form (module doc "Lanes"): one
+    /// [`Lanes`] per quantity of the 6-vector, the same equations, bit-identical per lane.
+    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        mut visit: F,
+    ) -> bool {
+        let k = self.derived::<Lanes<L>>();
+        let held = Held {
+            n: Lanes(inputs.map(|i| i.n_p)),
+            delta: Lanes(inputs.map(|i| i.delta)),
+            sin_delta: Lanes(inputs.map(|i| sin(i.delta))),
+            cos_delta: Lanes(inputs.map(|i| cos(i.delta))),
+        };
+        let n = self.substeps.max(1);
+        let h = self.preset.dt / n as f32;
+        let (p, t) = (&start.pose, &start.twist);
+        let mut y = [p.x, p.y, p.psi, t.u, t.v, t.r].map(Lanes::<L>::from);
+        for step in 1..=steps {
+            for _ in 0..n {
+                y = rk4(&y, h, |y| self.rates(&k, y, &held));
+            }
+            let [x, yy, psi, ..] = &y;
+            if visit(step, &x.0, &yy.0, &psi.0) {
+                return true;
+            }
+        }
+        false
     }
 }
 
@@ -811,8 +991,8 @@ mod tests {
     /// f64 RK4 reference of the same equations: `steps` steps of `h` from `y`.
     fn reference(m: &Kvlcc2, y: [f64; 6], input: &Kvlcc2Input, h: f64, steps: u32) -> [f64; 6] {
         let k = m.derived::<f64>();
-        let (n, d) = (f64::from(input.n_p), f64::from(input.delta));
-        let f = |y: &[f64; 6]| m.rates(&k, y, n, d);
+        let held = Held::new(f64::from(input.n_p), f64::from(input.delta));
+        let f = |y: &[f64; 6]| m.rates(&k, y, &held);
         let axpy = |a: &[f64; 6], s: f64, b: &[f64; 6]| -> [f64; 6] {
             let mut o = *a;
             for (oi, bi) in o.iter_mut().zip(b) {

@@ -29,6 +29,7 @@ pub use point_mass::{PointMass, PointMassInput};
 use crate::preset::Preset;
 use crate::state::{Action, Pose, State, Twist};
 use core::fmt::Debug;
+use core::ops::{Add, Mul};
 
 /// A 3-DoF model stepped at its preset's fixed Δt.
 pub trait Dynamics {
@@ -113,16 +114,16 @@ pub(crate) fn paper_step<M: PaperScheme>(m: &M, s: &State, input: &M::Input, dt:
     }
 }
 
-/// One classical RK4 step of ẏ = f(y) over `h`, for an `N`-dimensional state.
-pub(crate) fn rk4<const N: usize>(
-    y: &[f32; N],
-    h: f32,
-    f: impl Fn(&[f32; N]) -> [f32; N],
-) -> [f32; N] {
-    let axpy = |a: &[f32; N], s: f32, b: &[f32; N]| -> [f32; N] {
+/// One classical RK4 step of ẏ = f(y) over `h`, for an `N`-dimensional state of scalars `T`
+/// (f32, or a lane of f32 values that runs the same operations on every lane).
+pub(crate) fn rk4<T, const N: usize>(y: &[T; N], h: f32, f: impl Fn(&[T; N]) -> [T; N]) -> [T; N]
+where
+    T: Copy + From<f32> + Add<Output = T> + Mul<Output = T>,
+{
+    let axpy = |a: &[T; N], s: f32, b: &[T; N]| -> [T; N] {
         let mut out = *a;
-        for (o, bi) in out.iter_mut().zip(b) {
-            *o += s * bi;
+        for (o, &bi) in out.iter_mut().zip(b) {
+            *o = *o + T::from(s) * bi;
         }
         out
     };
@@ -130,9 +131,10 @@ pub(crate) fn rk4<const N: usize>(
     let k2 = f(&axpy(y, 0.5 * h, &k1));
     let k3 = f(&axpy(y, 0.5 * h, &k2));
     let k4 = f(&axpy(y, h, &k3));
+    let (sixth, two) = (T::from(h / 6.0), T::from(2.0));
     let mut out = *y;
-    for ((((o, a), b), c), d) in out.iter_mut().zip(&k1).zip(&k2).zip(&k3).zip(&k4) {
-        *o += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+    for ((((o, &a), &b), &c), &d) in out.iter_mut().zip(&k1).zip(&k2).zip(&k3).zip(&k4) {
+        *o = *o + sixth * (a + two * b + two * c + d);
     }
     out
 }
