@@ -148,10 +148,10 @@ mod libm_lanes {
         ];
         for (((&from, &(n, d)), &h), &l) in from.iter().zip(&forms).zip(&ATAN_HI).zip(&ATAN_LO) {
             let inside = ix >= from;
-            num = if inside { n } else { num };
-            den = if inside { d } else { den };
-            hi = if inside { h } else { hi };
-            lo = if inside { l } else { lo };
+            num = pick(inside, n, num);
+            den = pick(inside, d, den);
+            hi = pick(inside, h, hi);
+            lo = pick(inside, l, lo);
         }
         let xr = num / den;
         let z = xr * xr;
@@ -160,14 +160,21 @@ mod libm_lanes {
         let s2 = w * (A_T[1] + w * A_T[3]);
         let small = xr - xr * (s1 + s2);
         let reduced = hi - ((xr * (s1 + s2) - lo) - xr);
-        let v = if ix >= 0x3ee0_0000 { reduced } else { small };
+        let v = pick(ix >= 0x3ee0_0000, reduced, small);
         // |x| < 2⁻¹²: x itself; |x| ≥ 2²⁶: atan(∞)_hi (+ 2⁻¹²⁰, which rounds away).
-        let v = if ix < 0x3980_0000 { x } else { v };
-        if ix >= 0x4c80_0000 {
-            ATAN_HI[3] + f32::from_bits(0x0380_0000)
-        } else {
-            v
-        }
+        let v = pick(ix < 0x3980_0000, x, v);
+        pick(
+            ix >= 0x4c80_0000,
+            ATAN_HI[3] + f32::from_bits(0x0380_0000),
+            v,
+        )
+    }
+
+    /// `if c { a } else { b }` as a bit mask, which the compiler keeps in vector registers.
+    #[inline(always)]
+    fn pick(c: bool, a: f32, b: f32) -> f32 {
+        let m = 0u32.wrapping_sub(u32::from(c));
+        f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
     }
 
     /// atan2(y, x) per lane, libm's `atan2f`.
@@ -182,25 +189,20 @@ mod libm_lanes {
             // NaN, ±∞ and x = 1 (libm's atanf(y) shortcut) go to the scalar function.
             special |= u32::from((ix >= 0x7f80_0000) | (iy >= 0x7f80_0000) | (bx == 0x3f80_0000));
             let ratio = libm_fabs(y / x);
-            let z = if (m & 2 != 0) & (iy.wrapping_add(26 << 23) < ix) {
-                0.0
-            } else {
-                atan_nonneg(ratio)
-            };
+            let z = pick(
+                (m & 2 != 0) & (iy.wrapping_add(26 << 23) < ix),
+                0.0,
+                atan_nonneg(ratio),
+            );
             // libm's four cases by the signs: (z − π_lo) − π = −(π − (z − π_lo)) exactly.
             let (neg_y, neg_x) = (m & 1 != 0, m & 2 != 0);
-            let zx = if neg_x { PI - (z - PI_LO) } else { z };
-            let general = if neg_y { -zx } else { zx };
-            let half_pi = if neg_y { -PI / 2. } else { PI / 2. };
-            let pi = if neg_y { -PI } else { PI };
-            let on_x_axis = if neg_x { pi } else { y };
-            *o = if iy == 0 {
-                on_x_axis
-            } else if (ix == 0) | (ix.wrapping_add(26 << 23) < iy) {
-                half_pi
-            } else {
-                general
-            };
+            let zx = pick(neg_x, PI - (z - PI_LO), z);
+            let general = pick(neg_y, -zx, zx);
+            let half_pi = pick(neg_y, -PI / 2., PI / 2.);
+            let pi = pick(neg_y, -PI, PI);
+            let on_x_axis = pick(neg_x, pi, y);
+            let steep = (ix == 0) | (ix.wrapping_add(26 << 23) < iy);
+            *o = pick(iy == 0, on_x_axis, pick(steep, half_pi, general));
         }
         if special != 0 {
             for ((&y, &x), o) in y.iter().zip(x).zip(&mut out) {
