@@ -104,6 +104,31 @@
 //! (2.4e-4 L); beyond 2 sub-steps the error no longer falls because f32 rounding of the state
 //! updates (≈ 1e-5 L per 1000 s, growing with the number of steps) dominates. Default:
 //! **2 sub-steps** (≤ 1.8e-5 L over 1400 s in all three cases, 8 force evaluations per step).
+//!
+//! # Lanes (the collision-risk roll-outs)
+//! The CR grid rolls out 121 held inputs, 8 at a time in lock step
+//! ([`Dynamics::rollout_lanes`]). The trait's default steps each lane with the scalar `step`;
+//! the override here runs the same recurrence in *lane form*: one `Lanes<L>` (`[f32; L]`) per
+//! quantity (x, y, ψ, u, v, r and every intermediate of the force model), every operation an
+//! index loop over the lanes, which LLVM turns into SIMD instructions (SSE2 on the default
+//! x86-64 target: 4 f32 or 2 f64 a register).
+//!
+//! There is **one definition of the equations**: `forces_in`, `accel_in`, `rates` and RK4 are
+//! generic over a private `Real` scalar, f32 for `step`, `Lanes<L>` for the lanes (and f64 for
+//! the accuracy test's reference). Their two branches (the small-speed guard and the
+//! sign-dependent C_2, γ_R) are selects, `Real::if_gt`, which pick the same value as the `if`
+//! they replaced. sin δ and cos δ are taken once per step (once per roll-out in lanes) instead of
+//! in each of the 8 force evaluations: the same values.
+//!
+//! The lanes are **bit-identical** to `step`: each lane performs the same f32 operations in the
+//! same order (IEEE `+ − × ÷` and `sqrt` round the same in SIMD as in scalar code; Rust does not
+//! contract into FMA), and the transcendental functions are [`crate::math::lanes`], libm's
+//! `sinf`, `cosf`, `atan2f` and `expf` restated without branches, with the same bits as the
+//! scalar calls (test `lane_math_is_bit_identical_to_scalar`). So the CR, the generator's
+//! placements (which come from a 1-lane roll-out) and every shipped pool and validation set are
+//! unchanged (test `ship_cr_lanes` in veer-host, over 10⁴ generated scenarios and
+//! `data/kvlcc2.val`); `step` itself computes what it computed before. Figures:
+//! docs/benchmarks.md, "KVLCC2 collision risk in lanes".
 
 use super::{rk4, Dynamics};
 use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
