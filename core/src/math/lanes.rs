@@ -19,9 +19,10 @@
 //! Test `lane_math_is_bit_identical_to_scalar` compares every function with the scalar one on
 //! about 10⁶ arguments per function, range boundaries, signed zeros and specials.
 
+// The constants are libm's literals, digit for digit (2/π among them, as libm spells it).
+#![allow(clippy::excessive_precision, clippy::approx_constant)]
+
 #[cfg(not(feature = "micromath"))]
-// The constants are libm's literals, digit for digit.
-#[allow(clippy::excessive_precision)]
 mod libm_lanes {
     use core::f64::consts::FRAC_PI_2;
 
@@ -222,7 +223,6 @@ mod libm_lanes {
 }
 
 // libm expf.
-#[allow(clippy::excessive_precision)]
 const LN2_HI: f32 = 6.9314575195e-01;
 const LN2_LO: f32 = 1.4286067653e-06;
 const INV_LN2: f32 = 1.4426950216e+00;
