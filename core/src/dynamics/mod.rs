@@ -58,7 +58,7 @@ pub trait Dynamics {
     ///
     /// This is the collision-risk grid's inner loop. The default steps each lane with
     /// [`Dynamics::step`]; a model may override it with a faster evaluation of the same
-    /// recurrence, laid out so that the compiler can run the lanes in SIMD (the point mass does).
+    /// recurrence, laid out so that the compiler can run the lanes in SIMD (all three models do).
     fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
