@@ -138,3 +138,38 @@ fn bad_directories_are_typed_errors() {
     let e = open(dir.path()).unwrap_err();
     assert!(e.to_string().contains("not in [0, 1]"), "{e}");
 }
+
+/// Issue 25: the authors publish the files as `U0.txt`, `R0.txt`, …; both spellings import the
+/// same scenarios, and a directory holding both is refused by name.
+#[test]
+fn files_named_as_published_with_txt_import_the_same() {
+    let files = [
+        "1.5\n", "0.0\n", "30.0\n", "0.0\n", "-1.5\n", "0.0\n", "0.5\n",
+    ];
+    let bare = tempfile::tempdir().unwrap();
+    write_files(bare.path(), files);
+    let txt = tempfile::tempdir().unwrap();
+    for (name, text) in authors::FILES.iter().zip(files) {
+        std::fs::write(txt.path().join(format!("{name}.txt")), text).unwrap();
+    }
+    let a = import(bare.path(), RiskProfile::Authors).unwrap();
+    let b = import(txt.path(), RiskProfile::Authors).unwrap();
+    assert_eq!(a.records, b.records);
+    // A bad line names the file it is in.
+    std::fs::write(txt.path().join("CR.txt"), "2.0\n").unwrap();
+    let e = import(txt.path(), RiskProfile::Authors)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("CR.txt:1") && e.contains("not in [0, 1]"), "{e}");
+    std::fs::write(txt.path().join("U0"), "1.5\n").unwrap();
+    let e = import(txt.path(), RiskProfile::Authors)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("both U0 and U0.txt"), "{e}");
+    std::fs::remove_file(txt.path().join("U0")).unwrap();
+    std::fs::remove_file(txt.path().join("U0.txt")).unwrap();
+    let e = import(txt.path(), RiskProfile::Authors)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no file U0 or U0.txt"), "{e}");
+}

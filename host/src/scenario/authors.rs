@@ -1,7 +1,8 @@
 //! Import of the authors' plain-text scenario layout (their published training and validation
 //! sets), with the agreement between their stored CR and veer's.
 //!
-//! The layout is a directory of seven files, one scenario a line, the same number of lines each:
+//! The layout is a directory of seven files, one scenario a line, the same number of lines each,
+//! named as below or with `.txt` as the authors publish them (`U0.txt`, …):
 //!
 //! | file | one line |
 //! |---|---|
@@ -29,6 +30,10 @@ use veer_core::state::State;
 pub const FILES: [&str; 7] = [
     "U0", "R0", "OBST_X0", "OBST_Y0", "OBST_VX0", "OBST_VY0", "CR",
 ];
+
+/// Where `OBST_X0` and `CR` are in [`FILES`].
+const OBST_X0: usize = 2;
+const CR: usize = 6;
 
 /// What can be wrong with an authors-layout directory.
 #[derive(Debug, thiserror::Error)]
@@ -125,25 +130,49 @@ fn numbers(path: &Path, line: usize, text: &str) -> Result<Vec<f32>, AuthorsErro
 }
 
 /// Reads the directory `dir` as `model`'s scenarios (module docs) and recomputes their CR on
-/// `grid` under `profile`.
+/// `grid` under `profile`. Each file may be named as in [`FILES`] or, as the authors publish
+/// them, with `.txt` (`U0.txt`, …); both names in one directory are refused as ambiguous.
 pub fn import(
     dir: &Path,
     model: ModelKind,
     grid: Grid,
     profile: RiskProfile,
 ) -> Result<AuthorsImport, AuthorsError> {
+    let mut paths: [PathBuf; FILES.len()] = Default::default();
     let mut texts: [String; FILES.len()] = Default::default();
-    for (text, name) in texts.iter_mut().zip(FILES) {
-        let path = dir.join(name);
-        *text = std::fs::read_to_string(&path).map_err(|error| AuthorsError::Io { path, error })?;
+    for ((path, text), name) in paths.iter_mut().zip(&mut texts).zip(FILES) {
+        *path = find(dir, name)?;
+        *text = std::fs::read_to_string(&*path).map_err(|error| AuthorsError::Io {
+            path: path.clone(),
+            error,
+        })?;
     }
-    parse(
+    parse_files(
         dir,
+        &paths,
         &texts.each_ref().map(String::as_str),
         model,
         grid,
         profile,
     )
+}
+
+/// The file `name` of `dir`: `name` or `name.txt`, whichever is there.
+fn find(dir: &Path, name: &str) -> Result<PathBuf, AuthorsError> {
+    let bare = dir.join(name);
+    let txt = dir.join(format!("{name}.txt"));
+    let fail = |message: String| AuthorsError::Io {
+        path: bare.clone(),
+        error: std::io::Error::new(std::io::ErrorKind::NotFound, message),
+    };
+    match (bare.is_file(), txt.is_file()) {
+        (true, false) => Ok(bare),
+        (false, true) => Ok(txt),
+        (true, true) => Err(fail(format!(
+            "both {name} and {name}.txt are here: keep one"
+        ))),
+        (false, false) => Err(fail(format!("no file {name} or {name}.txt"))),
+    }
 }
 
 /// [`import`] of the seven files' contents (`texts`, in [`FILES`] order; `dir` only names them in
@@ -155,14 +184,26 @@ pub fn parse(
     grid: Grid,
     profile: RiskProfile,
 ) -> Result<AuthorsImport, AuthorsError> {
+    let paths = FILES.map(|name| dir.join(name));
+    parse_files(dir, &paths, texts, model, grid, profile)
+}
+
+/// [`parse`] with the files' own `paths` (in [`FILES`] order) for the errors.
+fn parse_files(
+    dir: &Path,
+    paths: &[PathBuf; FILES.len()],
+    texts: &[&str; FILES.len()],
+    model: ModelKind,
+    grid: Grid,
+    profile: RiskProfile,
+) -> Result<AuthorsImport, AuthorsError> {
     let mut columns: Vec<Vec<Vec<f32>>> = Vec::with_capacity(FILES.len());
-    for (name, text) in FILES.into_iter().zip(texts) {
-        let path = dir.join(name);
+    for ((name, text), path) in FILES.into_iter().zip(texts).zip(paths) {
         let rows = text
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| numbers(&path, i + 1, l))
+            .map(|(i, l)| numbers(path, i + 1, l))
             .collect::<Result<Vec<_>, _>>()?;
         if let Some(first) = columns.first() {
             if rows.len() != first.len() {
@@ -180,8 +221,8 @@ pub fn parse(
     if n == 0 {
         return Err(AuthorsError::Empty(dir.to_path_buf()));
     }
-    let bad = |file: &str, line: usize, message: String| AuthorsError::Line {
-        path: dir.join(file),
+    let bad = |file: usize, line: usize, message: String| AuthorsError::Line {
+        path: paths[file].clone(),
         line,
         message,
     };
@@ -196,18 +237,14 @@ pub fn parse(
         let one = |c: usize| -> Result<f32, AuthorsError> {
             match row[c] {
                 [v] => Ok(*v),
-                v => Err(bad(
-                    FILES[c],
-                    line,
-                    format!("{} values, expected one", v.len()),
-                )),
+                v => Err(bad(c, line, format!("{} values, expected one", v.len()))),
             }
         };
-        let (u0, r0, cr) = (one(0)?, one(1)?, one(6)?);
+        let (u0, r0, cr) = (one(0)?, one(1)?, one(CR)?);
         let [x, y, vx, vy] = [row[2], row[3], row[4], row[5]];
         if y.len() != x.len() || vx.len() != x.len() || vy.len() != x.len() {
             return Err(bad(
-                "OBST_X0",
+                OBST_X0,
                 line,
                 format!(
                     "obstacle counts differ across OBST_X0/Y0/VX0/VY0: {}/{}/{}/{}",
@@ -219,7 +256,7 @@ pub fn parse(
             ));
         }
         if !(0.0..=1.0).contains(&cr) {
-            return Err(bad("CR", line, format!("CR {cr} is not in [0, 1]")));
+            return Err(bad(CR, line, format!("CR {cr} is not in [0, 1]")));
         }
         let obstacles: Vec<Obstacle> = (0..x.len())
             .map(|k| {
@@ -238,7 +275,7 @@ pub fn parse(
             .collect();
         let agent = State::new(0.0, 0.0, 0.0, u0, 0.0, r0);
         let scenario =
-            Scenario::new(agent, &obstacles).map_err(|e| bad("OBST_X0", line, e.to_string()))?;
+            Scenario::new(agent, &obstacles).map_err(|e| bad(OBST_X0, line, e.to_string()))?;
         scenarios.push(scenario);
         stored_hits.push((f64::from(cr) * f64::from(cells)).round() as u32);
     }
