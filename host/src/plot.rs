@@ -188,26 +188,14 @@ pub type Curve = (String, Vec<(u64, f64)>);
 
 /// Draws [`Curve`]s into a PNG.
 pub fn learning_curves(path: &Path, runs: &[Curve]) -> Result<(), PlotError> {
-    let x_max = runs
-        .iter()
-        .flat_map(|(_, pts)| pts.iter().map(|p| p.0))
-        .max()
-        .unwrap_or(1)
-        .max(1) as f64;
-    render_png(path, (900, 560), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption("Validation success during training", (FONT, 22))
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .y_desc("success ratio (validation set)")
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .draw()?;
+    let steps = runs.iter().flat_map(|(_, pts)| pts.iter().map(|p| p.0));
+    let figure = StepsFigure {
+        size: (900, 560),
+        title: "Validation success during training",
+        whole_steps: false,
+        legend_font: 15,
+    };
+    figure.render(path, steps, |chart| {
         for (i, (label, rows)) in runs.iter().enumerate() {
             let color = series_color(i);
             chart
@@ -224,15 +212,68 @@ pub fn learning_curves(path: &Path, runs: &[Curve]) -> Result<(), PlotError> {
                     .map(|&(s, v)| Circle::new((s as f64, v), 3, color.filled())),
             )?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
         Ok(())
     })
+}
+
+/// A chart of a success ratio (0 to 1) against environment steps (0 to the last step), what
+/// [`learning_curves`] and [`learning_bands`] share: its size, title, axes and legend.
+struct StepsFigure<'a> {
+    /// Width, height in pixels.
+    size: (u32, u32),
+    /// The caption.
+    title: &'a str,
+    /// Step labels as whole numbers (`25000`) instead of plotters' default.
+    whole_steps: bool,
+    /// The legend's font size.
+    legend_font: u32,
+}
+
+/// The chart a [`StepsFigure`] draws its series on.
+type StepsChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+impl StepsFigure<'_> {
+    /// Renders the PNG at `path`: the x axis up to the largest of `steps` (at least 1), the
+    /// series by `draw`, then the legend (lower right).
+    fn render(
+        &self,
+        path: &Path,
+        steps: impl Iterator<Item = u64>,
+        draw: impl FnOnce(&mut StepsChart<'_, '_>) -> Result<(), Box<dyn std::error::Error>>,
+    ) -> Result<(), PlotError> {
+        let x_max = steps.max().unwrap_or(1).max(1) as f64;
+        render_png(path, self.size, |root| {
+            let mut chart = ChartBuilder::on(root)
+                .caption(self.title, (FONT, 22))
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(56)
+                .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
+            let whole = |x: &f64| format!("{x:.0}");
+            let mut mesh = chart.configure_mesh();
+            mesh.x_desc("environment steps")
+                .y_desc("success ratio (validation set)")
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 16));
+            if self.whole_steps {
+                mesh.x_label_formatter(&whole);
+            }
+            mesh.draw()?;
+            draw(&mut chart)?;
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .label_font((FONT, self.legend_font))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+            Ok(())
+        })
+    }
 }
 
 /// One scenario's trajectories for [`trajectories`]: title, collision radius, samples.
@@ -413,27 +454,14 @@ pub struct Band {
 
 /// Learning curves with a shaded band each (the mean over seeds and its interval).
 pub fn learning_bands(path: &Path, title: &str, bands: &[Band]) -> Result<(), PlotError> {
-    let x_max = bands
-        .iter()
-        .flat_map(|b| b.points.iter().map(|p| p.0))
-        .max()
-        .unwrap_or(1)
-        .max(1) as f64;
-    render_png(path, (1100, 700), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, (FONT, 22))
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .y_desc("success ratio (validation set)")
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .draw()?;
+    let steps = bands.iter().flat_map(|b| b.points.iter().map(|p| p.0));
+    let figure = StepsFigure {
+        size: (1100, 700),
+        title,
+        whole_steps: true,
+        legend_font: 12,
+    };
+    figure.render(path, steps, |chart| {
         for (i, b) in bands.iter().enumerate() {
             let color = series_color(i);
             let mut outline: Vec<(f64, f64)> = b.points.iter().map(|p| (p.0 as f64, p.3)).collect();
@@ -449,13 +477,6 @@ pub fn learning_bands(path: &Path, title: &str, bands: &[Band]) -> Result<(), Pl
                     PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font((FONT, 12))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
         Ok(())
     })
 }
