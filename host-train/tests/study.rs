@@ -10,7 +10,7 @@ use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
 use veer_train::study::local::{execute, run_all, Ended};
-use veer_train::study::{report, slurm, Outcome, Run, RunState, Score, Study};
+use veer_train::study::{report, slurm, Outcome, Run, RunStatus, Score, Study};
 use veer_train::train::Show;
 
 /// A pool, a validation set and a study file of 2 CR distributions × 2 seeds + one baseline run
@@ -81,7 +81,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     assert!(parallel
         .runs
         .iter()
-        .all(|r| parallel.state(r) == RunState::Missing));
+        .all(|r| parallel.state(r) == RunStatus::Missing));
     let all: Vec<_> = parallel.runs.iter().collect();
     let r = run_all(&parallel, &all, 2, &AtomicBool::new(false), false).unwrap();
     assert_eq!(r.finished.len(), 6, "{r:?}");
@@ -89,7 +89,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     assert!(parallel
         .runs
         .iter()
-        .all(|r| parallel.state(r) == RunState::Done));
+        .all(|r| parallel.state(r) == RunStatus::Done));
 
     // The same study one run at a time, in another directory; the first run stopped at its first
     // episode boundary and resumed.
@@ -97,7 +97,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     let first = &seq.runs[0];
     let stopped = execute(&seq, first, &AtomicBool::new(true), Show::Quiet, 1).unwrap();
     assert_eq!(stopped, Ended::Interrupted);
-    assert!(matches!(seq.state(first), RunState::Partial { .. }));
+    assert!(matches!(seq.state(first), RunStatus::Partial { .. }));
     for run in &seq.runs {
         let e = execute(&seq, run, &AtomicBool::new(false), Show::Quiet, 1).unwrap();
         assert_eq!(e, Ended::Finished);
@@ -133,9 +133,9 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     let before = bytes(&seq, &a.id);
     std::fs::remove_file(seq.run_dir(a).join("done.json")).unwrap();
     std::fs::remove_dir_all(seq.run_dir(b)).unwrap();
-    assert_eq!(seq.state(a), RunState::Trained);
-    assert_eq!(seq.state(b), RunState::Missing);
-    assert_eq!(seq.state(&seq.runs[3]), RunState::Done);
+    assert_eq!(seq.state(a), RunStatus::Trained);
+    assert_eq!(seq.state(b), RunStatus::Missing);
+    assert_eq!(seq.state(&seq.runs[3]), RunStatus::Done);
     let w = report::write(&seq).unwrap();
     assert_eq!(w.missing, vec![a.id.clone(), b.id.clone()]);
     let rows = std::fs::read_to_string(seq.dir.join("report/runs.csv")).unwrap();
@@ -162,7 +162,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     );
     assert!(matches!(
         longer.state(&longer.runs[0]),
-        RunState::Partial { validated: 1500 }
+        RunStatus::Partial { validated: 1500 }
     ));
     let e = execute(
         &longer,
@@ -199,7 +199,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     let ids = longer.dir.join("slurm/array.ids");
     for i in 0..s.tasks {
         let run = slurm::task_run(&longer, Some(&ids), i).unwrap();
-        assert_ne!(longer.state(run), RunState::Done);
+        assert_ne!(longer.state(run), RunStatus::Done);
     }
     assert!(slurm::task_run(&longer, Some(&ids), s.tasks).is_err());
 }
@@ -419,13 +419,13 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
-        study.runs.iter().any(|r| study.state(r) != RunState::Done),
+        study.runs.iter().any(|r| study.state(r) != RunStatus::Done),
         "the kill came after the end"
     );
     let left = study
         .runs
         .iter()
-        .filter(|r| study.state(r) != RunState::Done)
+        .filter(|r| study.state(r) != RunStatus::Done)
         .count();
     // Without --quiet, into a pipe (no terminal for the bar): a line per finished run.
     let again = std::process::Command::new(exe)
@@ -451,7 +451,7 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     let all: Vec<_> = unbroken.runs.iter().collect();
     run_all(&unbroken, &all, 2, &AtomicBool::new(false), false).unwrap();
     for run in &study.runs {
-        assert_eq!(study.state(run), RunState::Done);
+        assert_eq!(study.state(run), RunStatus::Done);
         assert_eq!(
             bytes(&study, &run.id),
             bytes(&unbroken, &run.id),

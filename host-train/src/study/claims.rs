@@ -21,7 +21,7 @@
 //! **inconclusive** when it spans the bound or a group has fewer than two runs.
 
 use super::report::{mean_var, t975, MeanCi};
-use super::{read_outcome, NoiseKind, Outcome, RunState, Study};
+use super::{read_outcome, NoiseKind, Outcome, RunStatus, Study};
 use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
 use std::fmt::Write as _;
@@ -326,7 +326,7 @@ fn scores(this: &Study, g: &Group, metric: &Metric) -> Result<Vec<f64>> {
     Ok(study
         .select(&g.filter)?
         .into_iter()
-        .filter(|r| study.state(r) == RunState::Done)
+        .filter(|r| study.state(r) == RunStatus::Done)
         .filter_map(|r| read_outcome(&study.run_dir(r)))
         .filter_map(|o| metric.of(&o))
         .collect())

@@ -2,7 +2,7 @@
 
 use super::local::{self, Ended};
 use super::slurm::{self, INTERRUPTED_EXIT};
-use super::{report, RunState, Study};
+use super::{report, RunStatus, Study};
 use crate::train::Show;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -187,14 +187,14 @@ fn plan(a: Plan) -> Result<()> {
     for (i, r) in study.runs.iter().enumerate() {
         let state = study.state(r);
         let (k, remaining, shown) = match state {
-            RunState::Missing => (0, r.config.steps, String::new()),
-            RunState::Partial { validated } => (
+            RunStatus::Missing => (0, r.config.steps, String::new()),
+            RunStatus::Partial { validated } => (
                 1,
                 r.config.steps.saturating_sub(validated),
                 validated.to_string(),
             ),
-            RunState::Trained => (2, 0, r.config.steps.to_string()),
-            RunState::Done => (3, 0, r.config.steps.to_string()),
+            RunStatus::Trained => (2, 0, r.config.steps.to_string()),
+            RunStatus::Done => (3, 0, r.config.steps.to_string()),
         };
         counts[k] += 1;
         left += remaining;
@@ -286,7 +286,7 @@ fn run_local(a: RunArgs) -> Result<()> {
     let done = study
         .runs
         .iter()
-        .filter(|r| study.state(r) == RunState::Done)
+        .filter(|r| study.state(r) == RunStatus::Done)
         .count();
     outln!(
         "{} runs finished now; {done} of {} done",
@@ -333,7 +333,7 @@ fn task(a: Task) -> Result<()> {
         state.word(),
         dir.display()
     );
-    if let RunState::Partial { validated } = state {
+    if let RunStatus::Partial { validated } = state {
         outln!(
             "resuming {} from its checkpoint (validated to step {validated})",
             run.id

@@ -6,7 +6,7 @@
 //! atomically, last: a run without `done.json` is unfinished whatever else its directory holds.
 //! Training is deterministic, so a run gives the same bits alone, beside others or resumed.
 
-use super::{NoisePoint, Outcome, Run, RunState, Score, Study};
+use super::{NoisePoint, Outcome, Run, RunStatus, Score, Study};
 use crate::train::{train_on, Show};
 use anyhow::{Context, Result};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -98,10 +98,10 @@ pub fn execute(
 ) -> Result<Ended> {
     let dir = study.run_dir(run);
     let state = study.state(run);
-    if state == RunState::Done {
+    if state == RunStatus::Done {
         return Ok(Ended::Finished);
     }
-    if state != RunState::Trained {
+    if state != RunStatus::Trained {
         veer_host::output::create_dir(&dir)?;
         let resume = dir.join("checkpoint.bin").exists();
         let r = train_on(&run.config, &dir, resume, stop, show, threads)
@@ -181,20 +181,20 @@ pub fn run_all(
     let todo: Vec<&Run> = runs
         .iter()
         .copied()
-        .filter(|r| study.state(r) != RunState::Done)
+        .filter(|r| study.state(r) != RunStatus::Done)
         .collect();
     let total_steps: u64 = runs.iter().map(|r| r.config.steps).sum();
     let done_steps: u64 = runs
         .iter()
-        .filter(|r| study.state(r) == RunState::Done)
+        .filter(|r| study.state(r) == RunStatus::Done)
         .map(|r| r.config.steps)
         .sum();
     let counters: Vec<AtomicU64> = todo
         .iter()
         .map(|r| {
             AtomicU64::new(match study.state(r) {
-                RunState::Partial { validated } => validated,
-                RunState::Trained => r.config.steps,
+                RunStatus::Partial { validated } => validated,
+                RunStatus::Trained => r.config.steps,
                 _ => 0,
             })
         })

@@ -160,9 +160,9 @@ pub struct NoisePoint {
     pub score: Score,
 }
 
-/// Where a run stands.
+/// Where a run stands on disk ([`Study::state`]): `plan`'s column, `runs.csv`'s `state`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RunState {
+pub enum RunStatus {
     /// Nothing on disk.
     Missing,
     /// Trained in part: a checkpoint, validated up to `validated` steps.
@@ -176,14 +176,14 @@ pub enum RunState {
     Done,
 }
 
-impl RunState {
+impl RunStatus {
     /// The word `plan` prints.
     pub fn word(self) -> &'static str {
         match self {
-            RunState::Missing => "missing",
-            RunState::Partial { .. } => "partial",
-            RunState::Trained => "trained",
-            RunState::Done => "done",
+            RunStatus::Missing => "missing",
+            RunStatus::Partial { .. } => "partial",
+            RunStatus::Trained => "trained",
+            RunStatus::Done => "done",
         }
     }
 }
@@ -366,14 +366,14 @@ impl Study {
     }
 
     /// Where `run` stands on disk.
-    pub fn state(&self, run: &Run) -> RunState {
+    pub fn state(&self, run: &Run) -> RunStatus {
         let dir = self.run_dir(run);
         if let Some(o) = read_outcome(&dir) {
             if o.id == run.id && o.steps >= run.config.steps {
                 return if self.evaluations_match(&o) {
-                    RunState::Done
+                    RunStatus::Done
                 } else {
-                    RunState::Trained
+                    RunStatus::Trained
                 };
             }
         }
@@ -381,11 +381,11 @@ impl Study {
             // Validated at its last step: trained through (a budget off the validation grid
             // shows as partial, and resuming it trains nothing more).
             match last_validated_step(&dir) {
-                v if v >= run.config.steps => RunState::Trained,
-                validated => RunState::Partial { validated },
+                v if v >= run.config.steps => RunStatus::Trained,
+                validated => RunStatus::Partial { validated },
             }
         } else {
-            RunState::Missing
+            RunStatus::Missing
         }
     }
 

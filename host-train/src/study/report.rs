@@ -21,7 +21,7 @@
 //! out for a single seed. A partly finished study gives a partial report that names the runs it
 //! lacks.
 
-use super::{read_outcome, Outcome, Run, RunState, Study};
+use super::{read_outcome, Outcome, Run, RunStatus, Study};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -263,7 +263,7 @@ pub fn write(study: &Study) -> Result<Written> {
     );
     for run in &study.runs {
         let state = study.state(run);
-        let outcome = (state == RunState::Done)
+        let outcome = (state == RunStatus::Done)
             .then(|| read_outcome(&study.run_dir(run)))
             .flatten();
         let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();

@@ -15,7 +15,7 @@
 //! line, line i for task i), so that editing the study file while the array waits does not move
 //! tasks onto other runs.
 
-use super::{RunState, Study};
+use super::{RunStatus, Study};
 use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -125,7 +125,7 @@ pub fn write(study: &Study, o: &Options) -> Result<Scripts> {
     let ids: Vec<&str> = study
         .runs
         .iter()
-        .filter(|r| study.state(r) != RunState::Done)
+        .filter(|r| study.state(r) != RunStatus::Done)
         .map(|r| r.id.as_str())
         .collect();
     let array = if ids.is_empty() {
