@@ -10,7 +10,10 @@
 //!   on AVX2+FMA kernels, Adam, the replay buffer and bit-exact checkpoints.
 //! - [`train`]: the training loop (validation, metrics, checkpoints, resume).
 //! - [`export`]: the weights file and ONNX.
-//! - [`gof`]: Pearson's chi-square test (the sampler's goodness of fit).
+//! - [`stats`]: the statistics of the study report and the sampler's fit: mean and variance,
+//!   Student's and Welch's 95 % intervals, t quantiles, Pearson's chi-square test (statrs'
+//!   distributions).
+//! - [`gof`]: the sampler's goodness of fit to its target (Pearson's test of its draws).
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 //! - [`study`]: a grid of runs as one file, run locally or as a Slurm job array, and its report.
@@ -25,6 +28,7 @@ pub mod bench;
 pub mod export;
 pub mod gof;
 pub mod quantize;
+pub mod stats;
 pub mod study;
 pub mod td3;
 pub mod train;

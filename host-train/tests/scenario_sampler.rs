@@ -5,7 +5,8 @@
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, Sampler};
-use veer_train::gof::{chi_square, Gof, SamplerFit};
+use veer_train::gof::SamplerFit;
+use veer_train::stats::{chi_square, Gof};
 
 const DRAWS: u64 = 200_000;
 

@@ -16,12 +16,14 @@
 //!
 //! The unit is the run: one final score per seed and configuration. Against `b`, the interval is
 //! Welch's for the difference of means (unequal variances, Welch–Satterthwaite degrees of
-//! freedom); against `above`, Student's for the mean of `a`. The verdict: **reproduced** when the
-//! whole interval is on the claim's side, **not reproduced** when it is wholly on the other side,
-//! **inconclusive** when it spans the bound or a group has fewer than two runs.
+//! freedom; [`welch`]); against `above`, Student's for the mean of `a` ([`student`]). The
+//! verdict: **reproduced** when the whole interval is on the claim's side, **not reproduced**
+//! when it is wholly on the other side, **inconclusive** when it spans the bound or a group has
+//! fewer than two runs.
 
-use super::report::{mean_var, t975, MeanCi};
+use super::table::{csv_field, csv_number, mean_ci_text, put};
 use super::{read_outcome, NoiseKind, Outcome, RunStatus, Study};
+use crate::stats::{student, welch, Interval, MeanCi};
 use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
 use std::fmt::Write as _;
@@ -124,58 +126,6 @@ impl Verdict {
             Verdict::Inconclusive
         }
     }
-}
-
-/// An interval estimate: `estimate` in [`lo`, `hi`] at 95 %, with its degrees of freedom.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interval {
-    /// The point estimate.
-    pub estimate: f64,
-    /// Lower bound.
-    pub lo: f64,
-    /// Upper bound.
-    pub hi: f64,
-    /// Degrees of freedom of the t quantile.
-    pub df: f64,
-}
-
-/// Welch's 95 % interval for mean(a) − mean(b); `None` below two values in either.
-pub fn welch(a: &[f64], b: &[f64]) -> Option<Interval> {
-    if a.len() < 2 || b.len() < 2 {
-        return None;
-    }
-    let ((ma, va), (mb, vb)) = (mean_var(a), mean_var(b));
-    let (sa, sb) = (va / a.len() as f64, vb / b.len() as f64);
-    let se2 = sa + sb;
-    let estimate = ma - mb;
-    if se2 == 0.0 {
-        return Some(Interval {
-            estimate,
-            lo: estimate,
-            hi: estimate,
-            df: f64::INFINITY,
-        });
-    }
-    let df = se2 * se2 / (sa * sa / (a.len() - 1) as f64 + sb * sb / (b.len() - 1) as f64);
-    let half = t975(df) * se2.sqrt();
-    Some(Interval {
-        estimate,
-        lo: estimate - half,
-        hi: estimate + half,
-        df,
-    })
-}
-
-/// Student's 95 % interval for the mean of `a` (the report's [`MeanCi`]); `None` below two
-/// values.
-pub fn student(a: &[f64]) -> Option<Interval> {
-    let m = MeanCi::of(a);
-    (m.n >= 2).then(|| Interval {
-        estimate: m.mean,
-        lo: m.mean - m.ci95,
-        hi: m.mean + m.ci95,
-        df: (m.n - 1) as f64,
-    })
 }
 
 /// Checks a claim against its study (the runs of its own groups must exist in the grid, a noise
@@ -381,7 +331,7 @@ fn describe(g: &Group) -> String {
 }
 
 fn mean_text(v: &[f64]) -> String {
-    format!("{} (n={})", MeanCi::of(v).text(), v.len())
+    format!("{} (n={})", mean_ci_text(&MeanCi::of(v)), v.len())
 }
 
 /// `claims.md` and `claims.csv` in `dir`; returns their paths.
@@ -412,13 +362,6 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
             ci,
             c.verdict.word()
         )?;
-        let f = |x: f64| {
-            if x.is_nan() {
-                String::new()
-            } else {
-                format!("{x:.6}")
-            }
-        };
         let mean = |v: &[f64]| MeanCi::of(v).mean;
         let (e, lo, hi, df) = c
             .interval
@@ -432,23 +375,23 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
         writeln!(
             csv,
             "{},{},{},{},{},{},{},{},{},{},{},{}",
-            super::report::csv_field(&c.claim.text),
+            csv_field(&c.claim.text),
             c.claim.metric.name(),
             level,
             c.a.len(),
-            f(mean(&c.a)),
+            csv_number(mean(&c.a)),
             c.b.len(),
-            f(mean(&c.b)),
-            f(e),
-            f(lo),
-            f(hi),
-            f(df),
+            csv_number(mean(&c.b)),
+            csv_number(e),
+            csv_number(lo),
+            csv_number(hi),
+            csv_number(df),
             c.verdict.word()
         )?;
     }
     let (p_md, p_csv) = (dir.join("claims.md"), dir.join("claims.csv"));
-    super::report::put(&p_md, &md)?;
-    super::report::put(&p_csv, &csv)?;
+    put(&p_md, &md)?;
+    put(&p_csv, &csv)?;
     Ok(vec![p_md, p_csv])
 }
 
@@ -457,33 +400,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn welch_with_equal_variances_and_sizes_is_students_pooled_interval() {
-        // s² = 1 in both, n = 3: Welch's df = (2/3)² / (2 · (1/3)² / 2) = 4 = n_a + n_b − 2, and
-        // t(0.975, 4) = 2.776 445 (any t table); se = √(2/3).
-        let i = welch(&[4.0, 5.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
-        assert!((i.df - 4.0).abs() < 1e-12, "{i:?}");
-        let half = 2.776_445 * (2.0f64 / 3.0).sqrt();
-        assert!((i.estimate - 3.0).abs() < 1e-12);
-        assert!(
-            (i.lo - (3.0 - half)).abs() < 1e-5 && (i.hi - (3.0 + half)).abs() < 1e-5,
-            "{i:?}"
+    fn the_verdict_is_the_side_the_whole_interval_is_on() {
+        let above = welch(&[4.0, 5.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
+        assert_eq!(Verdict::of(above.lo, above.hi, 0.0), Verdict::Reproduced);
+        let below = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
+        assert_eq!(Verdict::of(below.lo, below.hi, 0.0), Verdict::NotReproduced);
+        let overlapping = welch(&[0.6, 0.7, 0.8], &[0.1, 0.3, 0.5, 0.7, 0.9]).unwrap();
+        assert_eq!(
+            Verdict::of(overlapping.lo, overlapping.hi, 0.0),
+            Verdict::Inconclusive
         );
-        assert_eq!(Verdict::of(i.lo, i.hi, 0.0), Verdict::Reproduced);
-        // The other way round: wholly below.
-        let j = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
-        assert_eq!(Verdict::of(j.lo, j.hi, 0.0), Verdict::NotReproduced);
-    }
-
-    #[test]
-    fn welch_degrees_of_freedom_follow_satterthwaite() {
-        // s_a² = 0.01 (n 3), s_b² = 0.1 (n 5): df = (0.01/3 + 0.02)² / ((0.01/3)²/2 + 0.02²/4)
-        // = 5.1579 (by hand), between the t table's 5 and 6 rows: 2.571 > t > 2.447.
-        let i = welch(&[0.6, 0.7, 0.8], &[0.1, 0.3, 0.5, 0.7, 0.9]).unwrap();
-        assert!((i.df - 5.157_895).abs() < 1e-5, "{i:?}");
-        let t = (i.hi - i.estimate) / (0.01f64 / 3.0 + 0.02).sqrt();
-        assert!(t < 2.571 && t > 2.447, "t = {t}");
-        // Overlapping groups: inconclusive.
-        assert_eq!(Verdict::of(i.lo, i.hi, 0.0), Verdict::Inconclusive);
-        assert!(welch(&[0.5], &[0.1, 0.2]).is_none());
     }
 }

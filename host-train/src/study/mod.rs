@@ -57,6 +57,7 @@ pub mod cli;
 pub mod local;
 pub mod report;
 pub mod slurm;
+mod table;
 
 use crate::train::{EnvKind, TrainConfig};
 use anyhow::{bail, ensure, Context, Result};

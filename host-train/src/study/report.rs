@@ -21,74 +21,13 @@
 //! out for a single seed. A partly finished study gives a partial report that names the runs it
 //! lacks.
 
+use super::table::{csv_field, mean_ci_csv, mean_ci_text, put};
 use super::{read_outcome, Outcome, Run, RunStatus, Study};
+use crate::stats::MeanCi;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use veer_host::plot::{self, Band, Boxes};
-
-/// A mean over seeds (or runs) with its 95 % confidence half-width (NaN below two values).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MeanCi {
-    /// Values averaged.
-    pub n: usize,
-    /// Their mean (NaN for none).
-    pub mean: f64,
-    /// Half-width of the 95 % interval, Student's t (NaN for fewer than two values).
-    pub ci95: f64,
-}
-
-impl MeanCi {
-    /// Of `values` (NaNs, e.g. an empty N_obst, left out).
-    pub fn of(values: &[f64]) -> MeanCi {
-        let v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
-        let n = v.len();
-        let (mean, var) = mean_var(&v);
-        let ci95 = if n < 2 {
-            f64::NAN
-        } else {
-            t975((n - 1) as f64) * (var / n as f64).sqrt()
-        };
-        MeanCi { n, mean, ci95 }
-    }
-
-    pub(super) fn text(&self) -> String {
-        match (self.mean.is_nan(), self.ci95.is_nan()) {
-            (true, _) => "–".into(),
-            (false, true) => format!("{:.3}", self.mean),
-            (false, false) => format!("{:.3} ± {:.3}", self.mean, self.ci95),
-        }
-    }
-
-    fn csv(&self) -> String {
-        let f = |x: f64| {
-            if x.is_nan() {
-                String::new()
-            } else {
-                format!("{x:.6}")
-            }
-        };
-        format!("{},{}", f(self.mean), f(self.ci95))
-    }
-}
-
-/// Student's t quantile t₀.₉₇₅ with `df` degrees of freedom (NaN for an invalid df).
-pub(super) fn t975(df: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, StudentsT};
-    StudentsT::new(0.0, 1.0, df)
-        .map(|d| d.inverse_cdf(0.975))
-        .unwrap_or(f64::NAN)
-}
-
-/// The mean and the sample variance (n − 1 in the denominator) of `v`; NaN where undefined.
-pub(super) fn mean_var(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    (
-        mean,
-        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0),
-    )
-}
 
 /// One row of a grouped table: a group's label and its statistics.
 #[derive(Debug, Clone, PartialEq)]
@@ -170,20 +109,20 @@ fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Ve
             "{},{},{},{},{},{}",
             quoted.join(","),
             r.success.n,
-            r.success.csv(),
-            r.success_n[0].csv(),
-            r.success_n[1].csv(),
-            r.success_n[2].csv()
+            mean_ci_csv(&r.success),
+            mean_ci_csv(&r.success_n[0]),
+            mean_ci_csv(&r.success_n[1]),
+            mean_ci_csv(&r.success_n[2])
         )?;
         writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} |",
             r.labels.join(" | "),
             r.success.n,
-            r.success.text(),
-            r.success_n[0].text(),
-            r.success_n[1].text(),
-            r.success_n[2].text()
+            mean_ci_text(&r.success),
+            mean_ci_text(&r.success_n[0]),
+            mean_ci_text(&r.success_n[1]),
+            mean_ci_text(&r.success_n[2])
         )?;
     }
     let (c, m) = (
@@ -193,19 +132,6 @@ fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Ve
     put(&c, &csv)?;
     put(&m, &md)?;
     Ok(vec![c, m])
-}
-
-pub(super) fn csv_field(s: &str) -> String {
-    if s.contains([',', '"']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-pub(super) fn put(path: &Path, text: &str) -> Result<()> {
-    veer_host::output::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))
-        .map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// A run's validation curve from its `metrics.csv`: (step, success).
@@ -511,31 +437,4 @@ fn learning_band(
         })
         .collect();
     Ok(Band { label, points })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn mean_and_interval_match_students_table() {
-        // t(0.975, 2) = 4.303 (any t table); s = 0.1 for 0.6, 0.7, 0.8.
-        let m = MeanCi::of(&[0.6, 0.7, 0.8]);
-        assert!((m.mean - 0.7).abs() < 1e-12);
-        assert!(
-            (m.ci95 - 4.302_653 * 0.1 / 3f64.sqrt()).abs() < 1e-5,
-            "{m:?}"
-        );
-        // t(0.975, 9) = 2.262.
-        let ten: Vec<f64> = (0..10).map(|i| f64::from(i) / 10.0).collect();
-        let m = MeanCi::of(&ten);
-        let s = (ten.iter().map(|x| (x - 0.45).powi(2)).sum::<f64>() / 9.0).sqrt();
-        assert!(
-            (m.ci95 - 2.262_157 * s / 10f64.sqrt()).abs() < 1e-5,
-            "{m:?}"
-        );
-        let one = MeanCi::of(&[0.5, f64::NAN]);
-        assert_eq!((one.n, one.mean), (1, 0.5));
-        assert!(one.ci95.is_nan());
-    }
 }
