@@ -9,7 +9,8 @@ use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
-use veer_train::study::local::{execute, run_all, Ended};
+use veer_train::study::local::run_all;
+use veer_train::study::runner::{execute, Ended};
 use veer_train::study::{report, slurm, Outcome, Run, RunStatus, Score, Study};
 use veer_train::train::Show;
 

@@ -1,6 +1,7 @@
 //! The `veer-train study` subcommands: arguments and what each prints.
 
-use super::local::{self, Ended};
+use super::local;
+use super::runner::{self, Ended};
 use super::slurm::{self, INTERRUPTED_EXIT};
 use super::{report, RunStatus, Study};
 use crate::train::Show;
@@ -134,7 +135,7 @@ pub fn run(cmd: StudyCmd) -> Result<()> {
         StudyCmd::Plan(a) => plan(a),
         StudyCmd::Prepare(a) => {
             let study = a.load()?;
-            for p in local::prepare(&study, true)? {
+            for p in runner::prepare(&study, true)? {
                 outln!("built {}", p.display());
             }
             outln!("inputs of study {} are ready", study.name);
@@ -278,7 +279,7 @@ fn run_local(a: RunArgs) -> Result<()> {
     }
     // A wrong --only fails before the pools are built.
     let runs = study.select(&a.only)?;
-    for p in local::prepare(&study, !a.quiet)? {
+    for p in runner::prepare(&study, !a.quiet)? {
         eprintln!("built {}", p.display());
     }
     let stop = stop_flag()?;
@@ -364,7 +365,7 @@ fn task(a: Task) -> Result<()> {
                 }
             }
         });
-        let r = local::execute(&study, run, &stop, Show::Steps(&steps), a.threads);
+        let r = runner::execute(&study, run, &stop, Show::Steps(&steps), a.threads);
         finished.store(true, Ordering::SeqCst);
         r
     });

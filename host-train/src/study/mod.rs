@@ -56,6 +56,7 @@ pub mod claims;
 pub mod cli;
 pub mod local;
 pub mod report;
+pub mod runner;
 pub mod slurm;
 mod table;
 
