@@ -113,8 +113,7 @@ pub fn execute(
     let json = serde_json::to_vec_pretty(&outcome)?;
     veer_host::output::write_atomically(&dir.join("done.json"), |w| {
         std::io::Write::write_all(w, &json)
-    })
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    })?;
     Ok(Ended::Finished)
 }
 

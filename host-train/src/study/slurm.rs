@@ -103,8 +103,7 @@ pub fn write(study: &Study, o: &Options) -> Result<Scripts> {
         let path = slurm.join(name);
         veer_host::output::write_atomically(&path, |w| {
             std::io::Write::write_all(w, text.as_bytes())
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         Ok(path)
     };
     let missing_inputs = study
