@@ -13,7 +13,10 @@
 //! - [`run_dir`]: a run's directory, the one owner of its files (`metrics.csv` by column name).
 //! - [`train`]: the training loop (environment, validation, checkpoints, resume).
 //! - [`export`]: the weights file and ONNX.
-//! - [`gof`]: Pearson's chi-square test (the sampler's goodness of fit).
+//! - [`stats`]: the statistics of the study report and the sampler's fit: mean and variance,
+//!   Student's and Welch's 95 % intervals, t quantiles, Pearson's chi-square test (statrs'
+//!   distributions).
+//! - [`gof`]: the sampler's goodness of fit to its target (Pearson's test of its draws).
 //! - [`quantize`]: post-training int8 quantization (veer-core's `VEERQACT`).
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 //! - [`study`]: a grid of runs as one file, run locally or as a Slurm job array, and its report.
@@ -31,6 +34,7 @@ pub mod export;
 pub mod gof;
 pub mod quantize;
 pub mod run_dir;
+pub mod stats;
 pub mod study;
 pub mod td3;
 pub mod train;

@@ -9,8 +9,10 @@ use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
-use veer_train::study::local::{execute, run_all, Ended};
-use veer_train::study::{report, slurm, Outcome, Run, RunState, Score, Study};
+use veer_train::run_dir::{MetricsRow, RunDir};
+use veer_train::study::local::run_all;
+use veer_train::study::runner::{execute, Ended};
+use veer_train::study::{report, slurm, Outcome, Run, RunStatus, Score, Study};
 use veer_train::train::Show;
 
 /// A pool, a validation set and a study file of 2 CR distributions × 2 seeds + one baseline run
@@ -66,7 +68,7 @@ fn bytes(study: &Study, id: &str) -> Vec<(&'static str, u32)> {
     FILES
         .iter()
         .map(|f| {
-            let b = std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{id}/{f}: {e}"));
+            let b = std::fs::read(dir.file(f)).unwrap_or_else(|e| panic!("{id}/{f}: {e}"));
             (*f, crc32fast::hash(&b))
         })
         .collect()
@@ -81,7 +83,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     assert!(parallel
         .runs
         .iter()
-        .all(|r| parallel.state(r) == RunState::Missing));
+        .all(|r| parallel.state(r) == RunStatus::Missing));
     let all: Vec<_> = parallel.runs.iter().collect();
     let r = run_all(&parallel, &all, 2, &AtomicBool::new(false), false).unwrap();
     assert_eq!(r.finished.len(), 6, "{r:?}");
@@ -89,7 +91,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     assert!(parallel
         .runs
         .iter()
-        .all(|r| parallel.state(r) == RunState::Done));
+        .all(|r| parallel.state(r) == RunStatus::Done));
 
     // The same study one run at a time, in another directory; the first run stopped at its first
     // episode boundary and resumed.
@@ -97,7 +99,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     let first = &seq.runs[0];
     let stopped = execute(&seq, first, &AtomicBool::new(true), Show::Quiet, 1).unwrap();
     assert_eq!(stopped, Ended::Interrupted);
-    assert!(matches!(seq.state(first), RunState::Partial { .. }));
+    assert!(matches!(seq.state(first), RunStatus::Partial { .. }));
     for run in &seq.runs {
         let e = execute(&seq, run, &AtomicBool::new(false), Show::Quiet, 1).unwrap();
         assert_eq!(e, Ended::Finished);
@@ -114,8 +116,8 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     // done.json agrees with the run's own last validation (the same evaluator, no noise).
     let dir = parallel.run_dir(&parallel.runs[0]);
     let o: Outcome =
-        serde_json::from_slice(&std::fs::read(dir.join("done.json")).unwrap()).unwrap();
-    let last = report::curve(&dir).unwrap().last().copied().unwrap();
+        serde_json::from_slice(&std::fs::read(dir.file(RunDir::DONE)).unwrap()).unwrap();
+    let last = dir.curve().unwrap().last().copied().unwrap();
     assert_eq!(last.0, 1500);
     assert!(
         (o.final_eval.success - last.1).abs() < 1e-6,
@@ -131,11 +133,11 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     // finishing them rewrites the same bytes.
     let (a, b) = (&seq.runs[1], &seq.runs[2]);
     let before = bytes(&seq, &a.id);
-    std::fs::remove_file(seq.run_dir(a).join("done.json")).unwrap();
-    std::fs::remove_dir_all(seq.run_dir(b)).unwrap();
-    assert_eq!(seq.state(a), RunState::Trained);
-    assert_eq!(seq.state(b), RunState::Missing);
-    assert_eq!(seq.state(&seq.runs[3]), RunState::Done);
+    std::fs::remove_file(seq.run_dir(a).file(RunDir::DONE)).unwrap();
+    std::fs::remove_dir_all(seq.run_dir(b).path()).unwrap();
+    assert_eq!(seq.state(a), RunStatus::Trained);
+    assert_eq!(seq.state(b), RunStatus::Missing);
+    assert_eq!(seq.state(&seq.runs[3]), RunStatus::Done);
     let w = report::write(&seq).unwrap();
     assert_eq!(w.missing, vec![a.id.clone(), b.id.clone()]);
     let rows = std::fs::read_to_string(seq.dir.join("report/runs.csv")).unwrap();
@@ -162,7 +164,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     );
     assert!(matches!(
         longer.state(&longer.runs[0]),
-        RunState::Partial { validated: 1500 }
+        RunStatus::Partial { validated: 1500 }
     ));
     let e = execute(
         &longer,
@@ -173,12 +175,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     )
     .unwrap();
     assert_eq!(e, Ended::Finished);
-    assert_eq!(
-        report::curve(&longer.run_dir(&longer.runs[0]))
-            .unwrap()
-            .len(),
-        4
-    );
+    assert_eq!(longer.run_dir(&longer.runs[0]).curve().unwrap().len(), 4);
 
     // The Slurm array covers exactly the unfinished runs, one id per task.
     let o = slurm::Options {
@@ -199,7 +196,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
     let ids = longer.dir.join("slurm/array.ids");
     for i in 0..s.tasks {
         let run = slurm::task_run(&longer, Some(&ids), i).unwrap();
-        assert_ne!(longer.state(run), RunState::Done);
+        assert_ne!(longer.state(run), RunStatus::Done);
     }
     assert!(slurm::task_run(&longer, Some(&ids), s.tasks).is_err());
 }
@@ -208,7 +205,7 @@ fn parallel_sequential_and_resumed_runs_give_the_same_bits() {
 /// and the learning curve s/2 at step 50, s at step 100.
 fn finish(study: &Study, run: &Run, s: f64) {
     let dir = study.run_dir(run);
-    std::fs::create_dir_all(&dir).unwrap();
+    dir.create().unwrap();
     let o = Outcome {
         id: run.id.clone(),
         steps: 100,
@@ -219,9 +216,18 @@ fn finish(study: &Study, run: &Run, s: f64) {
         },
         noise: vec![],
     };
-    std::fs::write(dir.join("done.json"), serde_json::to_vec(&o).unwrap()).unwrap();
-    let csv = format!("step,episodes,success,x\n50,1,{},0\n100,3,{s},0\n", s / 2.0);
-    std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+    dir.write(RunDir::DONE, &serde_json::to_vec(&o).unwrap())
+        .unwrap();
+    let row = |step: u64, success: f64| MetricsRow {
+        step,
+        episodes: step / 50,
+        success,
+        success_n: [success, f64::NAN, 1.0],
+        success_cr: [success; 5],
+        critic_loss: 0.0,
+        actor_loss: 0.0,
+    };
+    dir.write_metrics(&[row(50, s / 2.0), row(100, s)]).unwrap();
 }
 
 #[test]
@@ -397,7 +403,7 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     std::fs::write(&file, text.replace("steps = 1500", "steps = 4000")).unwrap();
     let exe = env!("CARGO_BIN_EXE_veer-train");
     let study = Study::load(&file, None).unwrap();
-    let first = study.run_dir(&study.runs[0]).join("checkpoint.bin");
+    let first = study.run_dir(&study.runs[0]).file(RunDir::CHECKPOINT);
     let run = [
         "study",
         "run",
@@ -419,13 +425,13 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
-        study.runs.iter().any(|r| study.state(r) != RunState::Done),
+        study.runs.iter().any(|r| study.state(r) != RunStatus::Done),
         "the kill came after the end"
     );
     let left = study
         .runs
         .iter()
-        .filter(|r| study.state(r) != RunState::Done)
+        .filter(|r| study.state(r) != RunStatus::Done)
         .count();
     // Without --quiet, into a pipe (no terminal for the bar): a line per finished run.
     let again = std::process::Command::new(exe)
@@ -451,7 +457,7 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
     let all: Vec<_> = unbroken.runs.iter().collect();
     run_all(&unbroken, &all, 2, &AtomicBool::new(false), false).unwrap();
     for run in &study.runs {
-        assert_eq!(study.state(run), RunState::Done);
+        assert_eq!(study.state(run), RunStatus::Done);
         assert_eq!(
             bytes(&study, &run.id),
             bytes(&unbroken, &run.id),

@@ -2,9 +2,9 @@
 //! prints.
 
 use super::args::stop_flag;
-use crate::study::local::{self, Ended};
+use crate::study::runner::{self, Ended};
 use crate::study::slurm::{self, INTERRUPTED_EXIT};
-use crate::study::{read_outcome, report, RunState, Study};
+use crate::study::{local, read_outcome, report, RunStatus, Study};
 use crate::train::Show;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -136,7 +136,7 @@ pub fn run(cmd: StudyCmd) -> Result<()> {
         StudyCmd::Plan(a) => plan(a),
         StudyCmd::Prepare(a) => {
             let study = a.load()?;
-            for p in local::prepare(&study, true)? {
+            for p in runner::prepare(&study, true)? {
                 outln!("built {}", p.display());
             }
             outln!("inputs of study {} are ready", study.name);
@@ -189,14 +189,14 @@ fn plan(a: Plan) -> Result<()> {
     for (i, r) in study.runs.iter().enumerate() {
         let state = study.state(r);
         let (k, remaining, shown) = match state {
-            RunState::Missing => (0, r.config.steps, String::new()),
-            RunState::Partial { validated } => (
+            RunStatus::Missing => (0, r.config.steps, String::new()),
+            RunStatus::Partial { validated } => (
                 1,
                 r.config.steps.saturating_sub(validated),
                 validated.to_string(),
             ),
-            RunState::Trained => (2, 0, r.config.steps.to_string()),
-            RunState::Done => (3, 0, r.config.steps.to_string()),
+            RunStatus::Trained => (2, 0, r.config.steps.to_string()),
+            RunStatus::Done => (3, 0, r.config.steps.to_string()),
         };
         counts[k] += 1;
         left += remaining;
@@ -268,7 +268,7 @@ fn run_local(a: RunArgs) -> Result<()> {
     check_workers("--jobs", jobs).map_err(anyhow::Error::msg)?;
     // A wrong --only fails before the pools are built.
     let runs = study.select(&a.only)?;
-    for p in local::prepare(&study, !a.quiet)? {
+    for p in runner::prepare(&study, !a.quiet)? {
         eprintln!("built {}", p.display());
     }
     let stop = stop_flag(STOPPING)?;
@@ -276,7 +276,7 @@ fn run_local(a: RunArgs) -> Result<()> {
     let done = study
         .runs
         .iter()
-        .filter(|r| study.state(r) == RunState::Done)
+        .filter(|r| study.state(r) == RunStatus::Done)
         .count();
     outln!(
         "{} runs finished now; {done} of {} done",
@@ -321,9 +321,9 @@ fn task(a: Task) -> Result<()> {
         a.index,
         run.id,
         state.word(),
-        dir.display()
+        dir.path().display()
     );
-    if let RunState::Partial { validated } = state {
+    if let RunStatus::Partial { validated } = state {
         outln!(
             "resuming {} from its checkpoint (validated to step {validated})",
             run.id
@@ -354,7 +354,7 @@ fn task(a: Task) -> Result<()> {
                 }
             }
         });
-        let r = local::execute(&study, run, &stop, Show::Steps(&steps), a.threads);
+        let r = runner::execute(&study, run, &stop, Show::Steps(&steps), a.threads);
         finished.store(true, Ordering::SeqCst);
         r
     });

@@ -15,7 +15,7 @@
 //! line, line i for task i), so that editing the study file while the array waits does not move
 //! tasks onto other runs.
 
-use super::{RunState, Study};
+use super::{RunStatus, Study};
 use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -103,8 +103,7 @@ pub fn write(study: &Study, o: &Options) -> Result<Scripts> {
         let path = slurm.join(name);
         veer_host::output::write_atomically(&path, |w| {
             std::io::Write::write_all(w, text.as_bytes())
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         Ok(path)
     };
     let missing_inputs = study
@@ -125,7 +124,7 @@ pub fn write(study: &Study, o: &Options) -> Result<Scripts> {
     let ids: Vec<&str> = study
         .runs
         .iter()
-        .filter(|r| study.state(r) != RunState::Done)
+        .filter(|r| study.state(r) != RunStatus::Done)
         .map(|r| r.id.as_str())
         .collect();
     let array = if ids.is_empty() {
