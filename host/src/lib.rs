@@ -8,8 +8,10 @@
 //! - [`cli`]: the arguments both CLIs take (`--profile`, `--accept-file-preset`, worker counts).
 //! - [`model`]: the three dynamics models by name, and [`with_model!`] dispatch to generic code.
 //! - [`scenario`]: the generator, pool files, the CR-targeted sampler, validation sets, JSON Lines
-//!   and the authors' plain-text layout.
+//!   and the authors' plain-text layout; [`scenario::set::ScenarioSet`], the one loader of a
+//!   scenario file that every evaluation reads (both CLIs, training's validation, studies).
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
+//! - [`output`]: writing output files atomically, and standard output.
 //! - `plot` (feature `plot`): PNG figures (plotters).
 
 // `unsafe` only for the read-only memory map of scenario files (`scenario::pool`), with its

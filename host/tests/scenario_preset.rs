@@ -8,7 +8,7 @@ use veer_host::model::ModelKind;
 use veer_host::scenario::format::{header_with_preset, FileKind, FormatError, ReadRules};
 use veer_host::scenario::generator::Generator;
 use veer_host::scenario::pool::{write_scenario_file, ScenarioFile};
-use veer_host::scenario::validation::ValidationSet;
+use veer_host::scenario::set::{Expect, ScenarioSet};
 
 /// A file name, the header field an edit changes, the edit.
 type Edit = (&'static str, &'static str, fn(&mut Preset));
@@ -37,7 +37,12 @@ fn a_header_that_differs_from_the_preset_is_refused_by_name() {
     let same = dir.path().join("same.val");
     file(&same, |_| {});
     ScenarioFile::open_expecting(&same, None, None, authors).unwrap();
-    ValidationSet::load(&same, ModelKind::PointMass, authors).unwrap();
+    ScenarioSet::open(
+        &same,
+        Expect::validation(ModelKind::PointMass),
+        authors.into(),
+    )
+    .unwrap();
 
     let edits: [Edit; 4] = [
         ("r.val", "r_coll", |p| p.r_coll = 2.5),
@@ -61,7 +66,12 @@ fn a_header_that_differs_from_the_preset_is_refused_by_name() {
             "{msg}"
         );
         // Training's reader is strict too.
-        assert!(ValidationSet::load(&path, ModelKind::PointMass, authors).is_err());
+        assert!(ScenarioSet::open(
+            &path,
+            Expect::validation(ModelKind::PointMass),
+            authors.into()
+        )
+        .is_err());
         // Accepted explicitly: opens, the profile still checked.
         let accept = ReadRules {
             profile: authors,

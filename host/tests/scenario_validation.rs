@@ -9,7 +9,8 @@ const AUTHORS: RiskProfile = RiskProfile::Authors;
 use veer_host::model::ModelKind;
 use veer_host::scenario::format::FormatError;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
-use veer_host::scenario::validation::{self, ValidationSet};
+use veer_host::scenario::set::{Expect, ScenarioSet};
+use veer_host::scenario::validation;
 
 #[test]
 fn generated_set_is_balanced_valid_and_reproducible() {
@@ -23,9 +24,9 @@ fn generated_set_is_balanced_valid_and_reproducible() {
     validation::write(&b, ModelKind::Robot, AUTHORS, grid, 4, &make()).unwrap();
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 
-    let set = ValidationSet::load(&a, ModelKind::Robot, AUTHORS).unwrap();
+    let set = ScenarioSet::open(&a, Expect::validation(ModelKind::Robot), AUTHORS.into()).unwrap();
     assert_eq!(set.len(), 300);
-    assert_eq!(set.header().count, 300);
+    assert_eq!(set.header().map(|h| h.count), Some(300));
     let mut per_n = [0; 3];
     let mut levels = HashSet::new();
     for (r, s) in set.records().iter().zip(set.scenarios()) {
@@ -44,14 +45,16 @@ fn generated_set_is_balanced_valid_and_reproducible() {
         levels.len()
     );
 
-    let e = ValidationSet::load(&a, ModelKind::PointMass, AUTHORS).unwrap_err();
+    let e = ScenarioSet::open(&a, Expect::validation(ModelKind::PointMass), AUTHORS.into())
+        .unwrap_err();
     assert!(
         matches!(e.unnamed(), FormatError::ModelMismatch { .. }),
         "{e}"
     );
     let pool = dir.path().join("p.pool");
     build_pool(&pool, &BuildOptions::new(ModelKind::Robot, 100, 1)).unwrap();
-    let e = ValidationSet::load(&pool, ModelKind::Robot, AUTHORS).unwrap_err();
+    let e =
+        ScenarioSet::open(&pool, Expect::validation(ModelKind::Robot), AUTHORS.into()).unwrap_err();
     assert!(matches!(e.unnamed(), FormatError::WrongKind { .. }), "{e}");
 }
 

@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
-use veer_host::scenario::validation::ValidationSet;
+use veer_host::scenario::set::{Expect, ScenarioSet};
 
 /// How a training run shows its progress.
 #[derive(Debug, Clone, Copy)]
@@ -93,7 +93,11 @@ fn run<D: Dynamics + Clone + Sync>(
     } else {
         None
     };
-    let validation = ValidationSet::load(&cfg.validation, cfg.model, cfg.profile)?;
+    let validation = ScenarioSet::open(
+        &cfg.validation,
+        Expect::validation(cfg.model),
+        cfg.profile.into(),
+    )?;
     // The environment's streams come from a seed of their own, so that they never coincide with
     // TD3's (seeded with the run seed itself).
     let mut env = Env::new(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
@@ -302,7 +306,7 @@ fn actor_params(cfg: &TrainConfig, td3: &Td3) -> ActorParams {
 fn validate<D: Dynamics + Clone + Sync>(
     model: &D,
     td3: &Td3,
-    validation: &ValidationSet,
+    validation: &ScenarioSet,
     p: &LoopState,
 ) -> Result<MetricsRow> {
     let controller = Controller::new(td3, model.clone())?;
@@ -310,7 +314,7 @@ fn validate<D: Dynamics + Clone + Sync>(
         &controller,
         validation.records(),
         validation.scenarios(),
-        validation.header().cells(),
+        validation.cells(),
     )?;
     let mean = |sum: f64, n: u64| if n == 0 { f64::NAN } else { sum / n as f64 };
     Ok(MetricsRow {

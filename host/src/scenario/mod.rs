@@ -1,5 +1,5 @@
-//! Scenarios: the generator, pool files, the CR-targeted sampler, validation sets, JSONL and the
-//! authors' plain-text layout.
+//! Scenarios: the generator, pool files, the CR-targeted sampler, validation sets, JSONL, the
+//! authors' plain-text layout, and [`set`]: the one loader of a scenario file for evaluation.
 
 pub mod authors;
 pub mod format;
@@ -8,6 +8,7 @@ pub mod jsonl;
 pub mod pool;
 pub mod rng;
 pub mod sampler;
+pub mod set;
 pub mod source;
 pub mod stats;
 pub mod validation;

@@ -19,6 +19,9 @@
 //! with the validation seed, batch after batch, until every N has enough records with
 //! 0 < CR < 1), useful for tests and for the KVLCC2, whose pools are expensive. The selection stream is ChaCha8 stream 2⁶⁴ − 1 of the seed, which
 //! no candidate record uses.
+//!
+//! A written set is loaded with [`ScenarioSet::open`](super::set::ScenarioSet::open) and
+//! [`Expect::validation`](super::set::Expect::validation), like every scenario file evaluated.
 
 use super::format::{new_header, FileKind, FormatError, Header, Record};
 use super::generator::Generator;
@@ -32,7 +35,6 @@ use rayon::prelude::*;
 use std::path::Path;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
-use veer_core::scenario::Scenario;
 
 /// The paper's validation-set size.
 pub const DEFAULT_SIZE: usize = 2000;
@@ -40,7 +42,7 @@ pub const DEFAULT_SIZE: usize = 2000;
 /// The ChaCha8 stream of the selection.
 const SELECTION_STREAM: u64 = u64::MAX;
 
-/// Errors of building or loading a validation set.
+/// Errors of building a validation set (loading one: [`super::set::ScenarioSet::open`]).
 #[derive(Debug, thiserror::Error)]
 pub enum ValidationError {
     /// The source holds too few records with `n` obstacles and 0 < CR < 1.
@@ -236,56 +238,6 @@ pub fn write(
 ) -> Result<(), FormatError> {
     let h = header(model, profile, grid, seed, records.len());
     write_scenario_file(path, &h, records)
-}
-
-/// A loaded validation set.
-#[derive(Debug, Clone)]
-pub struct ValidationSet {
-    header: Header,
-    records: Vec<Record>,
-    scenarios: Vec<Scenario>,
-}
-
-impl ValidationSet {
-    /// Loads a validation file of `model` made under `profile` (kind, model, profile, count and
-    /// every scenario checked).
-    pub fn load(path: &Path, model: ModelKind, profile: RiskProfile) -> Result<Self, FormatError> {
-        let kind = Some(FileKind::Validation);
-        let f = ScenarioFile::open_expecting(path, kind, Some(model), profile)?;
-        let records = f.read_all()?;
-        let scenarios =
-            super::format::scenarios(&records).map_err(|e| e.in_file("validation set", path))?;
-        Ok(ValidationSet {
-            header: *f.header(),
-            records,
-            scenarios,
-        })
-    }
-
-    /// The header.
-    pub fn header(&self) -> &Header {
-        &self.header
-    }
-
-    /// The records (with their CR).
-    pub fn records(&self) -> &[Record] {
-        &self.records
-    }
-
-    /// The scenarios, in file order.
-    pub fn scenarios(&self) -> &[Scenario] {
-        &self.scenarios
-    }
-
-    /// Number of scenarios.
-    pub fn len(&self) -> usize {
-        self.records.len()
-    }
-
-    /// Whether the set is empty.
-    pub fn is_empty(&self) -> bool {
-        self.records.is_empty()
-    }
 }
 
 #[cfg(test)]
