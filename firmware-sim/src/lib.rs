@@ -17,8 +17,9 @@
 //! With the default `std` feature:
 //! - [`batch`]: scenario sets through the closed loop on threads, and their summary: the one
 //!   evaluator of veer-train and veer-sim.
-//! - [`host`]: actor and scenario files (through veer-host's readers), batches on threads,
-//!   summaries, traces, noise sweeps, plots; the `veer-sim` CLI (`run`, `sweep`, `maneuver`).
+//! - [`run`]: an actor file (the one actor reader) on a scenario set (veer-host's one loader):
+//!   batches on threads, the noiseless evaluation, summaries, traces, noise sweeps, plots; what
+//!   the `veer-sim` CLI (`run`, `sweep`) and veer-train's `eval` and studies run.
 //! - [`test_bench`]: the dynamics models open loop: fixed inputs and the standard ship
 //!   maneuvering tests (`veer-sim maneuver`).
 //!
@@ -36,6 +37,6 @@ pub mod sensor;
 #[cfg(feature = "std")]
 pub mod batch;
 #[cfg(feature = "std")]
-pub mod host;
+pub mod run;
 #[cfg(feature = "std")]
 pub mod test_bench;

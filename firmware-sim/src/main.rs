@@ -10,7 +10,7 @@ use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
 use veer_host::output::StdoutError;
 use veer_host::{out, outln};
-use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
+use veer_sim::run::{self, ActorFile, NoiseKind, ScenarioSet, SimError, TraceFormat};
 use veer_sim::sensor::SensorNoise;
 use veer_sim::test_bench::{self, Inputs, Mode, Request, TurnSpec, ZigZagSpec};
 
@@ -338,10 +338,10 @@ fn maneuver_cmd(a: &ManeuverArgs) -> Result<(), Box<dyn std::error::Error>> {
 /// No subcommand: the embedded actor on the embedded validation set, no noise.
 fn default_cmd() -> Result<(), SimError> {
     let actor = ActorFile::embedded()?;
-    let set = ScenarioSet::embedded()?;
-    host::check_pair(&actor, &set)?;
-    let (results, _) = host::run_set(&actor, &set, &SensorNoise::NONE, 0, None)?;
-    let summary = host::summary(&set, &results);
+    let set = run::embedded_set()?;
+    run::check_pair(&actor, &set)?;
+    let (results, _) = run::run_set(&actor, &set, &SensorNoise::NONE, 0, None)?;
+    let summary = run::summary(&set, &results);
     outln!("{}; no noise", describe(&actor, &set));
     out!("{}", summary.table());
     outln!("success ratio: {:.4}", summary.overall.ratio());
@@ -371,7 +371,7 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
     let rules = i.read.rules();
     let mut set = match (&i.scenarios, i.model) {
         (Some(p), _) => ScenarioSet::read(p, rules)?,
-        (None, ModelKind::PointMass) => ScenarioSet::embedded()?,
+        (None, ModelKind::PointMass) => run::embedded_set()?,
         (None, m) => ScenarioSet::read(&shipped(&format!("{m}.val")), rules)?,
     };
     if let Some(n) = i.limit {
@@ -380,8 +380,8 @@ fn load(i: &Files) -> Result<(ActorFile, ScenarioSet), SimError> {
         }
         set.truncate(n);
     }
-    host::check_pair(&actor, &set)?;
-    for w in &set.warnings {
+    run::check_pair(&actor, &set)?;
+    for w in set.warnings() {
         eprintln!("warning: {w}");
     }
     Ok((actor, set))
@@ -392,9 +392,9 @@ fn describe(actor: &ActorFile, set: &ScenarioSet) -> String {
         "actor {} ({}), {} scenarios of {} ({})",
         actor.source.path().display(),
         actor.actor().kind(),
-        set.scenarios.len(),
-        set.source.path().display(),
-        set.model
+        set.len(),
+        set.path().display(),
+        set.model()
     )
 }
 
@@ -443,18 +443,18 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
         return Err(SimError::Usage(NO_PLOT.into()));
     }
     let seed = a.inputs.seed;
-    let (results, traces) = host::run_set(&actor, &set, &noise, seed, trace)?;
-    let summary = host::summary(&set, &results);
+    let (results, traces) = run::run_set(&actor, &set, &noise, seed, trace)?;
+    let summary = run::summary(&set, &results);
     outln!("{}; {label}, seed {seed}", describe(&actor, &set));
     if a.per_scenario {
-        out!("{}", host::scenarios_table(&set, &results));
+        out!("{}", run::scenarios_table(&set, &results));
     }
     out!("{}", summary.table());
     if let (Some(path), Some(f)) = (&a.trace, trace) {
         let header = f.header();
         let mut parts: Vec<&str> = vec![&header];
         parts.extend(traces.iter().map(String::as_str));
-        host::write_text(path, &parts)?;
+        run::write_text(path, &parts)?;
         outln!("wrote {}", path.display());
     }
     if let Some(dir) = &a.out_dir {
@@ -463,18 +463,18 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
             error: e.error,
         })?;
         let csv = dir.join("scenarios.csv");
-        host::write_text(&csv, &[&host::scenarios_csv(&set, &results)])?;
+        run::write_text(&csv, &[&run::scenarios_csv(&set, &results)])?;
         outln!("wrote {}", csv.display());
         #[cfg(feature = "plot")]
-        for i in 0..a.plot.min(set.scenarios.len()) {
-            let (r, rows) = host::trajectory(&actor, &set, i, &noise, seed)?;
-            let rec = &set.records[i];
+        for i in 0..a.plot.min(set.len()) {
+            let (r, rows) = run::trajectory(&actor, &set, i, &noise, seed)?;
+            let rec = &set.records()[i];
             let title = format!(
                 "scenario {i}: N_obst {}, CR {}/{}, {label}: {} at {:.1} s, dmin {:.2} m",
                 rec.n_obst,
                 rec.hits,
-                set.cells,
-                host::outcome_name(r.outcome),
+                set.cells(),
+                run::outcome_name(r.outcome),
                 r.time,
                 r.min_distance
             );
@@ -495,13 +495,12 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
 }
 
 fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
-    let values =
-        host::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
+    let values = run::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
     let (actor, set) = load(&a.inputs)?;
     let mut kinds = a.models.clone();
     kinds.dedup();
     outln!("{}, seed {}", describe(&actor, &set), a.inputs.seed);
-    let points = host::sweep(&actor, &set, &kinds, &values, a.inputs.seed, |p| {
+    let points = run::sweep(&actor, &set, &kinds, &values, a.inputs.seed, |p| {
         eprintln!(
             "{} {}: success ratio {:.4}",
             p.kind.name(),
@@ -509,23 +508,23 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
             p.summary.overall.ratio()
         )
     })?;
-    out!("{}", host::sweep_table(&kinds, &values, &points));
+    out!("{}", run::sweep_table(&kinds, &values, &points));
     veer_host::output::create_dir(&a.out_dir).map_err(|e| SimError::Io {
         path: e.path,
         error: e.error,
     })?;
     let csv = a.out_dir.join("noise-sweep.csv");
     let png = a.out_dir.join("noise-sweep.png");
-    host::write_text(&csv, &[&host::sweep_csv(&points)])?;
+    run::write_text(&csv, &[&run::sweep_csv(&points)])?;
     outln!("wrote {}", csv.display());
     #[cfg(feature = "plot")]
     {
         let title = format!(
             "{} actor, {} scenarios: success vs sensor noise",
             actor.actor().kind(),
-            set.scenarios.len()
+            set.len()
         );
-        host::sweep_plot(&png, &title, &points)?;
+        run::sweep_plot(&png, &title, &points)?;
         outln!("wrote {}", png.display());
     }
     #[cfg(not(feature = "plot"))]

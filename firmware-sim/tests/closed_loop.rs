@@ -8,13 +8,13 @@ use veer_core::dynamics::{Dynamics, PointMass};
 use veer_core::obstacle::Obstacle;
 use veer_core::policy::actor::Actor;
 use veer_sim::closed_loop::{self, AnyActor, RunResult};
-use veer_sim::host::{self, ActorFile, NoiseKind, ScenarioSet, TraceFormat};
 use veer_sim::rng::Normal;
+use veer_sim::run::{self, ActorFile, NoiseKind, ScenarioSet, TraceFormat};
 use veer_sim::sensor::{NoiseError, Sensor, SensorNoise};
 
 /// The shipped validation set's first `n` scenarios.
 fn scenarios(n: usize) -> ScenarioSet {
-    let mut set = ScenarioSet::embedded().expect("data/point-mass.val parses");
+    let mut set = run::embedded_set().expect("data/point-mass.val parses");
     set.truncate(n);
     set
 }
@@ -27,7 +27,7 @@ fn actor_file(bytes: Vec<u8>) -> ActorFile {
 }
 
 fn trace_of(actor: &ActorFile, set: &ScenarioSet, noise: &SensorNoise, seed: u64) -> String {
-    let (_, t) = host::run_set(actor, set, noise, seed, Some(TraceFormat::Csv)).expect("runs");
+    let (_, t) = run::run_set(actor, set, noise, seed, Some(TraceFormat::Csv)).expect("runs");
     t.concat()
 }
 
@@ -63,10 +63,10 @@ fn a_scenario_reproduces_alone() {
     let set = scenarios(10);
     let actor = actor_file(common::f32_actor(5));
     let noise = SensorNoise::multiplicative(0.2).unwrap();
-    let (batch, _) = host::run_set(&actor, &set, &noise, 11, None).unwrap();
+    let (batch, _) = run::run_set(&actor, &set, &noise, 11, None).unwrap();
     let c = Controller::new(actor.actor(), PointMass::default()).unwrap();
     for i in [0usize, 4, 9] {
-        let alone = closed_loop::run_quiet(&c, &set.scenarios[i], &noise, 11, i as u64).unwrap();
+        let alone = closed_loop::run_quiet(&c, &set.scenarios()[i], &noise, 11, i as u64).unwrap();
         assert_eq!(alone, batch[i]);
     }
 }
@@ -78,11 +78,11 @@ fn zero_noise_is_the_noiseless_loop_and_a_direct_episode_loop() {
     let actor = actor_file(bytes.clone());
     let p = set.preset();
     let (clean, clean_trace) =
-        host::run_set(&actor, &set, &SensorNoise::NONE, 1, Some(TraceFormat::Csv)).unwrap();
+        run::run_set(&actor, &set, &SensorNoise::NONE, 1, Some(TraceFormat::Csv)).unwrap();
     for kind in NoiseKind::ALL {
         let noise = kind.noise(&p, 0.0).unwrap();
         for seed in [1, 2] {
-            let (r, t) = host::run_set(&actor, &set, &noise, seed, Some(TraceFormat::Csv)).unwrap();
+            let (r, t) = run::run_set(&actor, &set, &noise, seed, Some(TraceFormat::Csv)).unwrap();
             assert_eq!(r, clean, "{kind:?} at 0");
             assert_eq!(t, clean_trace, "{kind:?} at 0: trace");
         }
@@ -107,7 +107,7 @@ fn zero_noise_is_the_noiseless_loop_and_a_direct_episode_loop() {
         }
     };
     let mut outcomes = [0usize; 2];
-    for (scenario, mine) in set.scenarios.iter().zip(&clean) {
+    for (scenario, mine) in set.scenarios().iter().zip(&clean) {
         let theirs = direct(scenario);
         assert_eq!(
             (theirs.0, theirs.1.to_bits(), theirs.2.to_bits()),
@@ -182,7 +182,7 @@ fn dropout_p1_holds_the_first_measurement() {
     let actor = actor_file(common::f32_actor(2));
     let c = Controller::new(actor.actor(), PointMass::default()).unwrap();
     let noise = SensorNoise::dropout(1.0).unwrap();
-    for (i, s) in set.scenarios.iter().enumerate() {
+    for (i, s) in set.scenarios().iter().enumerate() {
         let mut steps = 0;
         closed_loop::run(&c, s, &noise, 3, i as u64, |st| {
             if st.action.is_some() {
@@ -246,12 +246,12 @@ fn parameters_out_of_range_are_errors() {
     assert!(SensorNoise::additive_scaled(&p, 2.0).is_err());
     assert!(SensorNoise::dropout(1.01).is_err());
     assert!(SensorNoise::dropout(1.0).is_ok());
-    assert!(host::parse_grid("0:0.3:0.05").unwrap().len() == 7);
-    assert_eq!(host::parse_grid("0:0.3:0.05").unwrap()[6], 0.3);
-    assert!(host::parse_grid("0:2:0.5").is_err());
-    assert!(host::parse_grid("0.3:0:0.1").is_err());
-    assert!(host::parse_grid("0:0.3:0").is_err());
-    assert!(host::parse_grid("x").is_err());
+    assert!(run::parse_grid("0:0.3:0.05").unwrap().len() == 7);
+    assert_eq!(run::parse_grid("0:0.3:0.05").unwrap()[6], 0.3);
+    assert!(run::parse_grid("0:2:0.5").is_err());
+    assert!(run::parse_grid("0.3:0:0.1").is_err());
+    assert!(run::parse_grid("0:0.3:0").is_err());
+    assert!(run::parse_grid("x").is_err());
 }
 
 #[test]
@@ -268,7 +268,7 @@ fn commands_stay_within_the_actuator_limits() {
     }
     let c = Controller::new(Greedy, PointMass::default()).unwrap();
     let set = scenarios(1);
-    let s = &set.scenarios[0];
+    let s = &set.scenarios()[0];
     let mut seen = 0;
     let r: RunResult = closed_loop::run(&c, s, &SensorNoise::NONE, 0, 0, |st| {
         if let Some(a) = st.action {
@@ -291,7 +291,7 @@ fn both_actor_formats_run_through_any_actor() {
     ] {
         let a = AnyActor::from_bytes(&bytes).unwrap();
         assert_eq!((a.kind(), a.model()), (kind, "point-mass"));
-        let (r, _) = host::run_set(&actor_file(bytes), &set, &SensorNoise::NONE, 0, None).unwrap();
+        let (r, _) = run::run_set(&actor_file(bytes), &set, &SensorNoise::NONE, 0, None).unwrap();
         assert_eq!(r.len(), 4);
     }
     assert_eq!(

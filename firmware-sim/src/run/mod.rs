@@ -1,18 +1,22 @@
-//! Host side of the closed loop (std): files, batches on threads, summaries, traces, sweeps and
-//! plots. The `veer-sim` CLI is a thin layer over this module.
+//! Running an actor file on a scenario set (std): the actor file, runs on threads, the
+//! noiseless evaluation, summaries, traces, noise sweeps and plots. The `veer-sim` CLI is a thin
+//! layer over this module; veer-train's `eval`, `quantize` and studies use it too.
 //!
-//! Scenario files are read with veer-host's readers (the binary VEERSCEN pool / validation
-//! format and the JSON Lines interchange), plots are veer-host's; nothing of those formats is
-//! re-implemented here. Every output is written atomically (a temporary file beside the target,
-//! renamed when complete), and every input is checked before the first output is written.
+//! Scenario files are read with veer-host's one loader ([`ScenarioSet`], re-exported here: the
+//! binary VEERSCEN pool / validation format and the JSON Lines interchange), plots are
+//! veer-host's; nothing of those formats is re-implemented here. Every output is written by
+//! veer-host's output rule ([`veer_host::output`]: a temporary file beside the target, renamed
+//! when complete), and every input is checked before the first output is written.
 //!
-//! - `files`: [`ActorFile`], [`ScenarioSet`] and their pairing ([`check_pair`]), [`write_text`].
-//! - `runs`: [`NoiseKind`], [`run_set`] (a set through [`batch`] on threads), [`trajectory`].
+//! - `files`: [`ActorFile`] (the one actor reader) and its pairing with a set ([`check_pair`]),
+//!   [`write_text`].
+//! - `runs`: [`NoiseKind`], [`run_set`] (a set through [`batch`] on threads), [`evaluate`] (the
+//!   noiseless score, through [`batch::evaluate`]), [`trajectory`].
 //! - `report`: [`summary`], the per-scenario table and CSV, [`TraceFormat`].
 //! - `sweep`: [`parse_grid`], [`sweep`](fn@sweep) and its CSV, table and figure.
 //!
 //! The submodules share this module's imports (`use super::*`); their items are re-exported
-//! here, so the paths are `veer_sim::host::…`.
+//! here, so the paths are `veer_sim::run::…`.
 
 use crate::batch;
 use crate::closed_loop::{AnyActor, ControlStep, RunResult};
@@ -25,16 +29,13 @@ use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
 use veer_core::episode::Outcome;
 use veer_core::policy::Policy;
-use veer_core::preset::{Preset, RiskProfile};
-use veer_core::risk::Grid;
+use veer_core::preset::Preset;
 use veer_core::scenario::{Scenario, MAX_OBSTACLES};
 use veer_host::eval::Summary;
 use veer_host::model::ModelKind;
 #[cfg(feature = "plot")]
 use veer_host::plot::PlotError;
-use veer_host::scenario::format::{FormatError, ReadRules, Record, MAGIC as SCENARIO_MAGIC};
-use veer_host::scenario::jsonl::{self, JsonlError};
-use veer_host::scenario::pool;
+pub use veer_host::scenario::set::{Origin, ScenarioSet, SetError};
 use veer_host::with_model;
 
 mod files;
@@ -46,6 +47,15 @@ pub use files::*;
 pub use report::*;
 pub use runs::*;
 pub use sweep::*;
+
+impl From<batch::RunError> for SimError {
+    fn from(e: batch::RunError) -> Self {
+        SimError::Episode {
+            index: e.index,
+            error: e.error,
+        }
+    }
+}
 
 impl From<veer_host::output::StdoutError> for SimError {
     fn from(e: veer_host::output::StdoutError) -> Self {
@@ -99,23 +109,10 @@ pub enum SimError {
         /// The actor's input length.
         given: usize,
     },
-    /// A binary scenario file that does not parse.
-    #[error("{path}: {error}")]
-    Scenarios {
-        /// The file.
-        path: PathBuf,
-        /// veer-train's reason.
-        error: FormatError,
-    },
-    /// A JSON Lines scenario file that does not parse (the message names file and line).
+    /// A scenario file that cannot be read, does not parse or holds no scenario (veer-host's
+    /// loader, [`ScenarioSet::read`]; the message names the file).
     #[error(transparent)]
-    Jsonl(#[from] JsonlError),
-    /// Neither a VEERSCEN file nor JSON Lines.
-    #[error("{0}: not a scenario file (neither a VEERSCEN pool / validation set nor JSON Lines)")]
-    UnknownScenarioFormat(PathBuf),
-    /// A file with no scenario.
-    #[error("{0}: no scenarios")]
-    NoScenarios(PathBuf),
+    Set(#[from] SetError),
     /// A noise parameter out of range.
     #[error(transparent)]
     Noise(#[from] NoiseError),

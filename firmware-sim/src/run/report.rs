@@ -5,7 +5,7 @@ use veer_core::obstacle::Obstacle;
 
 /// The summary of `results` of `set` (same order): overall, per N_obst, per CR bin.
 pub fn summary(set: &ScenarioSet, results: &[RunResult]) -> Summary {
-    batch::summary(&set.records, results, set.cells)
+    batch::summary(set.records(), results, set.cells())
 }
 
 /// The outcome as the tables write it.
@@ -16,7 +16,7 @@ pub fn outcome_name(o: Outcome) -> &'static str {
 /// The per-scenario table as CSV: `scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,actions`.
 pub fn scenarios_csv(set: &ScenarioSet, results: &[RunResult]) -> String {
     let mut out = String::from("scenario,n_obst,cr_hits,outcome,min_distance_m,time_s,actions\n");
-    for (i, (r, rec)) in results.iter().zip(&set.records).enumerate() {
+    for (i, (r, rec)) in results.iter().zip(set.records()).enumerate() {
         let _ = writeln!(
             out,
             "{i},{},{},{},{},{},{}",
@@ -37,12 +37,12 @@ pub fn scenarios_table(set: &ScenarioSet, results: &[RunResult]) -> String {
         "{:>8} {:>6} {:>9} {:<10} {:>10} {:>8}\n",
         "scenario", "N_obst", "CR", "outcome", "dmin, m", "time, s"
     );
-    for (i, (r, rec)) in results.iter().zip(&set.records).enumerate() {
+    for (i, (r, rec)) in results.iter().zip(set.records()).enumerate() {
         let _ = writeln!(
             out,
             "{i:>8} {:>6} {:>9} {:<10} {:>10.3} {:>8.1}",
             rec.n_obst,
-            format!("{}/{}", rec.hits, set.cells),
+            format!("{}/{}", rec.hits, set.cells()),
             outcome_name(r.outcome),
             r.min_distance,
             r.time

@@ -53,10 +53,10 @@ pub fn run_set(
 ) -> Result<(Vec<RunResult>, Vec<String>), SimError> {
     check_pair(actor, set)?;
     let policy = actor.actor();
-    with_model!(set.model, set.profile, |m| run_model(
+    with_model!(set.model(), set.profile(), |m| run_model(
         policy,
         m,
-        &set.scenarios,
+        set.scenarios(),
         noise,
         seed,
         trace
@@ -77,10 +77,6 @@ fn run_model<P: Policy + Sync + Copy, D: Dynamics + Clone + Sync>(
         if let Some(f) = trace {
             f.row(text, i, step);
         }
-    })
-    .map_err(|e| SimError::Episode {
-        index: e.index,
-        error: e.error,
     })?;
     Ok(runs.into_iter().unzip())
 }
@@ -96,14 +92,28 @@ pub fn trajectory(
     check_pair(actor, set)?;
     let policy = actor.actor();
     let scenario = set
-        .scenarios
+        .scenarios()
         .get(index)
         .ok_or_else(|| SimError::Usage(format!("no scenario {index}")))?;
-    with_model!(set.model, set.profile, |m| {
+    with_model!(set.model(), set.profile(), |m| {
         let c = Controller::new(policy, m).map_err(|error| SimError::Episode { index, error })?;
-        batch::trace(&c, scenario, noise, seed, index).map_err(|e| SimError::Episode {
-            index: e.index,
-            error: e.error,
-        })
+        Ok(batch::trace(&c, scenario, noise, seed, index)?)
+    })
+}
+
+/// The noiseless evaluation of `actor` on `set`: [`batch::evaluate`], the evaluator of
+/// training's validation, of `veer-train eval` and of a study's final score.
+pub fn evaluate(actor: &ActorFile, set: &ScenarioSet) -> Result<Summary, SimError> {
+    check_pair(actor, set)?;
+    let policy = actor.actor();
+    with_model!(set.model(), set.profile(), |m| {
+        let c =
+            Controller::new(policy, m).map_err(|error| SimError::Episode { index: 0, error })?;
+        Ok(batch::evaluate(
+            &c,
+            set.records(),
+            set.scenarios(),
+            set.cells(),
+        )?)
     })
 }

@@ -1,21 +1,20 @@
 //! `veer-train eval`, `quantize` and `convert`: an actor on a scenario file, to int8, between
 //! formats.
 
-use super::scenarios::open_scenarios;
 #[cfg(feature = "onnx")]
 use crate::export::onnx;
 #[cfg(not(feature = "onnx"))]
 use crate::export::NO_ONNX;
-use crate::export::{actor_bytes, any_actor, read_actor};
+use crate::export::{actor_file, read_actor};
 use anyhow::{bail, Result};
 use clap::Args;
 use std::path::PathBuf;
-use veer_core::controller::Controller;
 use veer_host::cli::ReadArgs;
 use veer_host::model::ModelKind;
 use veer_host::output::{refuse_same_file, write_bytes};
-use veer_host::scenario::format as scenario_format;
+use veer_host::scenario::set::{Expect, ScenarioSet};
 use veer_host::{out, outln};
+use veer_sim::run::{ActorFile, Origin};
 use veer_sim::sensor::SensorNoise;
 
 #[derive(Args, Debug)]
@@ -70,26 +69,13 @@ pub struct QuantizeArgs {
 }
 
 pub(super) fn eval(a: EvalArgs) -> Result<()> {
-    let file = open_scenarios(&a.scenarios, a.read.rules())?;
-    let (model, profile) = (file.header().model, a.read.profile());
-    let bytes = actor_bytes(&a.actor, model)?;
-    let actor = any_actor(&bytes)?;
-    let mut records = file.read_all()?;
-    if let Some(n) = a.limit {
-        records.truncate(n);
-    }
-    let scenarios = scenario_format::scenarios(&records)
-        .map_err(|e| e.in_file(file.header().kind.name(), &a.scenarios))?;
-    let cells = file.header().cells();
-    let summary = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
-        &Controller::new(actor, m)?,
-        &records,
-        &scenarios,
-        cells
-    ))?;
+    let set = ScenarioSet::open(&a.scenarios, Expect::any(a.limit), a.read.rules())?;
+    let model = set.model();
+    let actor = actor_file(&a.actor, model)?;
+    let summary = veer_sim::run::evaluate(&actor, &set)?;
     outln!(
         "{} scenarios of {} ({})",
-        records.len(),
+        set.len(),
         a.scenarios.display(),
         model.name()
     );
@@ -102,24 +88,29 @@ pub(super) fn eval(a: EvalArgs) -> Result<()> {
                 .unwrap_or_default()
         });
         veer_host::output::create_dir(&dir)?;
-        for (i, (r, scenario)) in records.iter().zip(&scenarios).take(a.plot).enumerate() {
-            let (res, trace) = veer_host::with_model!(model, profile, |m| veer_sim::batch::trace(
-                &Controller::new(actor, m)?,
-                scenario,
-                &SensorNoise::NONE,
-                0,
-                i
-            ))?;
+        // The file's own collision distance (its header's preset; with --accept-file-preset it
+        // may differ from the one in force).
+        let r_coll = set
+            .header()
+            .map_or(set.preset(), |h| h.preset())
+            .collision_distance();
+        for (i, r) in set.records().iter().take(a.plot).enumerate() {
+            let (res, trace) = veer_sim::run::trajectory(&actor, &set, i, &SensorNoise::NONE, 0)?;
             let path = dir.join(format!("trajectory-{i:04}.png"));
             let title = format!(
                 "scenario {i}: N_obst {}, CR {}/{} — {:?} at {:.1} s, min distance {:.2} m",
-                r.n_obst, r.hits, cells, res.outcome, res.time, res.min_distance
+                r.n_obst,
+                r.hits,
+                set.cells(),
+                res.outcome,
+                res.time,
+                res.min_distance
             );
             veer_host::plot::trajectories(
                 &path,
                 &veer_host::plot::TrajectoryPlot {
                     title,
-                    r_coll: file.header().preset().collision_distance(),
+                    r_coll,
                     trace: &trace,
                 },
             )?;
@@ -132,8 +123,8 @@ pub(super) fn eval(a: EvalArgs) -> Result<()> {
 pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
     use crate::quantize;
     refuse_same_file(&a.out, [a.actor.as_path(), a.calibrate.as_path()])?;
-    let file = open_scenarios(&a.calibrate, a.read.rules())?;
-    let (model, profile) = (file.header().model, a.read.profile());
+    let set = ScenarioSet::open(&a.calibrate, Expect::any(a.limit), a.read.rules())?;
+    let (model, profile) = (set.model(), set.profile());
     let mut actor = read_actor(&a.actor, Some(model))?;
     if actor.model.is_empty() {
         actor.model = model.name().into();
@@ -147,16 +138,11 @@ pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
             model.name()
         );
     }
-    let f32_bytes = actor.to_weights_file()?;
-    let f32_actor = any_actor(&f32_bytes)?;
-    let mut records = file.read_all()?;
-    if let Some(n) = a.limit {
-        records.truncate(n);
-    }
-    let scenarios = scenario_format::scenarios(&records)
-        .map_err(|e| e.in_file(file.header().kind.name(), &a.calibrate))?;
+    let f32_file = ActorFile::from_bytes(Origin::File(a.actor.clone()), actor.to_weights_file()?)?;
     let calibration = veer_host::with_model!(model, profile, |m| quantize::collect_observations(
-        &m, &scenarios, &f32_actor
+        &m,
+        set.scenarios(),
+        &f32_file.actor()
     ))?;
     if quantize::on_int8_grid(&actor) {
         outln!(
@@ -165,11 +151,11 @@ pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
     }
     let q8 = quantize::quantize(&actor, &calibration)?;
     write_bytes(&a.out, &q8)?;
-    let acc = quantize::accuracy(&f32_bytes, &q8, &calibration)?;
+    let acc = quantize::accuracy(f32_file.bytes(), &q8, &calibration)?;
     outln!(
         "calibrated on {} observations from {} episodes of {}",
         calibration.len(),
-        records.len(),
+        set.len(),
         a.calibrate.display()
     );
     outln!("wrote {} ({} bytes)", a.out.display(), q8.len());
@@ -178,15 +164,9 @@ pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
         acc.max_abs,
         acc.mean_abs
     );
-    let q8_actor = any_actor(&q8)?;
-    let cells = file.header().cells();
-    for (name, p) in [("f32", f32_actor), ("int8", q8_actor)] {
-        let s = veer_host::with_model!(model, profile, |m| veer_sim::batch::evaluate(
-            &Controller::new(p, m)?,
-            &records,
-            &scenarios,
-            cells
-        ))?;
+    let q8_file = ActorFile::from_bytes(Origin::File(a.out.clone()), q8)?;
+    for (name, actor) in [("f32", &f32_file), ("int8", &q8_file)] {
+        let s = veer_sim::run::evaluate(actor, &set)?;
         outln!(
             "success on {}: {name} {:.4}",
             a.calibrate.display(),

@@ -1,6 +1,6 @@
 //! Actor export: veer's weights file (`VEERACTR`, read by veer-core without allocation) and ONNX;
-//! and actor files in: [`read_actor`] (by extension), [`actor_bytes`] (any actor file as
-//! veer-core bytes, checked against a model).
+//! and actor files in: [`read_actor`] (an f32 actor's parameters, by extension), [`actor_file`]
+//! (any actor file to run: veer-sim's one actor reader, ONNX on top).
 //!
 //! [`ActorParams`] is the exchange type between the trainer, the files and the interchange
 //! formats: layer widths n₀ … n_L and the parameters in file order (per layer W row-major
@@ -13,9 +13,8 @@ pub mod onnx;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use veer_core::policy::weights::{self, Weights};
-use veer_core::policy::Policy as _;
 use veer_host::model::ModelKind;
-use veer_sim::closed_loop::AnyActor;
+use veer_sim::run::{ActorFile, Origin};
 
 /// Why an `.onnx` path is refused: ONNX is a build feature (on by default).
 #[cfg(not(feature = "onnx"))]
@@ -118,40 +117,19 @@ fn parse_actor(path: &Path, bytes: &[u8], model: Option<ModelKind>) -> Result<Ac
     }
 }
 
-/// The actor at `path` as veer-core actor bytes (`VEERACTR` or `VEERQACT`; an ONNX model becomes
-/// `VEERACTR`), checked to parse and to fit `model`'s observations.
-pub fn actor_bytes(path: &Path, model: ModelKind) -> Result<Vec<u8>> {
+/// The actor at `path` for `model`'s scenarios, for every command that runs one: veer-sim's
+/// [`ActorFile`] (the one reader of VEERACTR and VEERQACT files, by their magic bytes), with an
+/// ONNX model (`.onnx`, feature `onnx`) made a VEERACTR file first. Whether it fits the
+/// scenarios is [`veer_sim::run::check_pair`]'s (every run checks it).
+pub fn actor_file(path: &Path, model: ModelKind) -> Result<ActorFile> {
     let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let bytes = if raw.starts_with(&veer_core::policy::quantized::MAGIC)
-        || raw.starts_with(&veer_core::policy::weights::MAGIC)
-    {
+    let bytes = if ActorFile::has_magic(&raw) {
         raw
     } else {
         parse_actor(path, &raw, Some(model))?.to_weights_file()?
     };
-    let actor =
-        AnyActor::from_bytes(&bytes).with_context(|| format!("reading {}", path.display()))?;
-    let obs_len = veer_core::observation::Observation::len_for(&model.preset());
-    let name = actor.model();
-    if !name.is_empty() && name != model.name() {
-        bail!(
-            "{}: the actor is for {name:?}, the scenarios for {}",
-            path.display(),
-            model.name()
-        );
-    }
-    if actor.input_len() != obs_len {
-        bail!(
-            "{}: the actor takes {} inputs, {} observations have {obs_len}",
-            path.display(),
-            actor.input_len(),
-            model.name()
-        );
-    }
-    Ok(bytes)
-}
-
-/// The parsed actor of bytes [`actor_bytes`] checked.
-pub fn any_actor(bytes: &[u8]) -> Result<AnyActor<'_>> {
-    Ok(AnyActor::from_bytes(bytes)?)
+    Ok(ActorFile::from_bytes(
+        Origin::File(path.to_path_buf()),
+        bytes,
+    )?)
 }

@@ -15,7 +15,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use veer_host::eval::Summary;
 use veer_host::scenario::pool::{build_pool, BuildOptions};
-use veer_sim::host::{sweep, ActorFile, NoiseKind, ScenarioSet};
+use veer_sim::run::{sweep, ActorFile, NoiseKind, ScenarioSet};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -64,7 +64,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use veer_host::model::ModelKind;
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio};
-use veer_sim::host::NoiseKind;
+use veer_sim::run::NoiseKind;
 
 /// A loaded study: its runs in grid order, inputs and evaluations.
 #[derive(Debug, Clone)]
@@ -293,7 +293,7 @@ impl Study {
                             e.noise
                         )
                     })?;
-                let values = veer_sim::host::parse_grid(&e.sigma).map_err(|m| {
+                let values = veer_sim::run::parse_grid(&e.sigma).map_err(|m| {
                     anyhow::anyhow!("{}: [[eval]] sigma {:?}: {m}", file.display(), e.sigma)
                 })?;
                 Ok(NoiseEval {

@@ -494,8 +494,9 @@ pub fn write_scenario_file(
     })
 }
 
-/// [`crate::output::write_atomically`] with its error as a [`FormatError`].
-pub fn write_atomically(
+/// [`crate::output::write_atomically`] with its error as a [`FormatError`], for the scenario
+/// writers (other files: [`crate::output`]).
+pub(crate) fn write_atomically(
     path: &Path,
     fill: impl FnOnce(&mut std::io::BufWriter<&File>) -> std::io::Result<()>,
 ) -> Result<(), FormatError> {
