@@ -15,7 +15,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 use veer_host::eval::Summary;
 use veer_host::scenario::pool::{build_pool, BuildOptions};
-use veer_sim::run::{sweep, ActorFile, NoiseKind, ScenarioSet};
+use veer_host::scenario::set::{Expect, ScenarioSet};
+use veer_sim::run::{sweep, ActorFile};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,24 +122,19 @@ pub fn execute(
     Ok(Ended::Finished)
 }
 
-/// The final actor (`actor.veer`) on the validation set: noiseless, then every noise sweep.
+/// The final actor (`actor.veer`) on the validation set: noiseless (the evaluator of training's
+/// validation, [`veer_sim::batch::evaluate`]), then every noise sweep.
 fn evaluate(study: &Study, run: &Run) -> Result<Outcome> {
     let dir = study.run_dir(run);
     let actor = ActorFile::read(&dir.join("actor.veer"))?;
-    let set = ScenarioSet::read(&run.config.validation, run.config.profile.into())?;
+    let (model, rules) = (run.config.model, run.config.profile.into());
+    let set = ScenarioSet::open(&run.config.validation, Expect::validation(model), rules)?;
     let score = |s: &Summary| Score {
         scenarios: s.overall.count as u64,
         success: s.overall.ratio(),
         success_n: std::array::from_fn(|i| (s.per_n[i].count > 0).then(|| s.per_n[i].ratio())),
     };
-    let plain = sweep(
-        &actor,
-        &set,
-        &[NoiseKind::Multiplicative],
-        &[0.0],
-        0,
-        |_| {},
-    )?;
+    let plain = veer_sim::run::evaluate(&actor, &set)?;
     let mut noise = Vec::new();
     for n in &study.noise {
         for p in sweep(&actor, &set, &[n.kind], &n.values, n.seed, |_| {})? {
@@ -152,7 +148,7 @@ fn evaluate(study: &Study, run: &Run) -> Result<Outcome> {
     Ok(Outcome {
         id: run.id.clone(),
         steps: run.config.steps,
-        final_eval: score(&plain[0].summary),
+        final_eval: score(&plain),
         noise,
     })
 }
