@@ -15,7 +15,7 @@ use veer_core::risk::{collision_risk, Grid};
 use veer_core::state::State;
 use veer_host::model::ModelKind;
 use veer_host::scenario::generator::Generator;
-use veer_host::scenario::validation::ValidationSet;
+use veer_host::scenario::set::{Expect, ScenarioSet};
 
 /// KVLCC2 without its `rollout_lanes` override: the trait's default, scalar `step` per lane.
 #[derive(Debug, Clone, Default)]
@@ -80,7 +80,12 @@ fn ship_lane_cr_equals_scalar_cr_on_10k_generated_scenarios() {
 #[test]
 fn shipped_kvlcc2_validation_set_keeps_its_cr() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/kvlcc2.val");
-    let set = ValidationSet::load(&path, ModelKind::Kvlcc2, RiskProfile::Authors).unwrap();
+    let set = ScenarioSet::open(
+        &path,
+        Expect::validation(ModelKind::Kvlcc2),
+        RiskProfile::Authors.into(),
+    )
+    .unwrap();
     let ship = Kvlcc2::default();
     let grid = Grid::default();
     let bad = set
