@@ -15,8 +15,9 @@
 //! - [`bench`](mod@bench): the throughput of the full training loop.
 //! - [`study`]: a grid of runs as one file, run locally or as a Slurm job array, and its report.
 
-// `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection, and MXCSR for
-// flushing subnormals) and `td3::pair` (handing a borrowed closure to the update's second
+// `unsafe` only in `td3::kernels` (the AVX2+FMA kernels behind run-time detection in
+// td3/kernels/avx2.rs, called from td3/kernels.rs's dispatch, and MXCSR for flushing subnormals
+// in td3/kernels/mxcsr.rs) and `td3::pair` (handing a borrowed closure to the update's second
 // thread); one SAFETY comment per block.
 #![deny(unsafe_code)]
 
