@@ -7,9 +7,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use veer_train::bench::bench_steps_per_second;
+use veer_train::bench::{bench_steps_per_second, GemmFixture};
 use veer_train::td3::adam::{Adam, AdamConfig};
-use veer_train::td3::kernels::{self, AdamOut, Gemm, Init, Isa, Out, Post};
+use veer_train::td3::kernels::{self, AdamOut, Isa, Out};
 use veer_train::td3::{Hyperparameters, Td3};
 
 const OBS: usize = 20;
@@ -49,79 +49,27 @@ fn update(c: &mut Criterion) {
 /// The GEMM shapes of one update, on the detected instruction set.
 fn shapes(c: &mut Criterion) {
     let isa = Isa::detect();
-    let (h, bsz) = (128, 32);
-    let w: Vec<f32> = (0..h * h)
-        .map(|i| ((i % 97) as f32 - 48.0) / 97.0)
-        .collect();
-    let x: Vec<f32> = (0..h * bsz)
-        .map(|i| ((i % 89) as f32 - 44.0) / 89.0)
-        .collect();
-    let bias = vec![0.01f32; h];
+    let f = GemmFixture::new();
+    let (h, bsz) = (f.h, f.bsz);
     let mut out = vec![0.0f32; h * h];
-    let mut g = Gemm {
-        m: h,
-        n: bsz,
-        k: h,
-        a: &w,
-        a_rs: 1,
-        a_cs: h,
-        b: &x,
-        ldb: bsz,
-        init: Init::RowBias(&bias),
-        post: Post::Relu,
-    };
-    c.bench_function("gemm/forward-128x128x32", |b| {
-        b.iter(|| {
-            kernels::gemm(
-                isa,
-                black_box(&g),
-                Out::Store {
-                    c: &mut out,
-                    ldc: bsz,
-                },
-            )
-        })
-    });
-    g.init = Init::Zero;
-    g.post = Post::ReluMask { mask: &x, ld: bsz };
-    g.a_rs = h;
-    g.a_cs = 1;
-    c.bench_function("gemm/input-grad-128x128x32", |b| {
-        b.iter(|| {
-            kernels::gemm(
-                isa,
-                black_box(&g),
-                Out::Store {
-                    c: &mut out,
-                    ldc: bsz,
-                },
-            )
-        })
-    });
-    let g = Gemm {
-        m: h,
-        n: h,
-        k: bsz,
-        a: &x,
-        a_rs: bsz,
-        a_cs: 1,
-        b: &x,
-        ldb: h,
-        init: Init::Zero,
-        post: Post::None,
-    };
-    c.bench_function("gemm/weight-grad-128x128x32", |b| {
-        b.iter(|| {
-            kernels::gemm(
-                isa,
-                black_box(&g),
-                Out::Store {
-                    c: &mut out,
-                    ldc: h,
-                },
-            )
-        })
-    });
+    for (name, g) in [
+        ("forward", f.forward()),
+        ("input-grad", f.input_grad()),
+        ("weight-grad", f.weight_grad()),
+    ] {
+        c.bench_function(&format!("gemm/{name}-128x128x32"), |b| {
+            b.iter(|| {
+                kernels::gemm(
+                    isa,
+                    black_box(&g),
+                    Out::Store {
+                        c: &mut out,
+                        ldc: g.n,
+                    },
+                )
+            })
+        });
+    }
     // The same product with the fused Adam epilogue (the critic's 128 × 128 weight step; hot
     // caches, past t = 16 628 so the bias-correction division is skipped, as in most of a run).
     let mut opt = Adam::new(
@@ -134,7 +82,8 @@ fn shapes(c: &mut Criterion) {
         },
     );
     opt.t = 20_000;
-    let mut p = w.clone();
+    let (g, x) = (f.weight_grad(), &f.x);
+    let mut p = f.w.clone();
     c.bench_function("gemm/weight-grad-adam-128x128x32", |b| {
         b.iter(|| {
             let step = opt.begin_step();
@@ -153,11 +102,11 @@ fn shapes(c: &mut Criterion) {
     });
     let mut t = vec![0.0f32; h * bsz];
     c.bench_function("transpose-128x32", |b| {
-        b.iter(|| kernels::transpose(isa, black_box(&x), h, bsz, &mut t))
+        b.iter(|| kernels::transpose(isa, black_box(x), h, bsz, &mut t))
     });
     let mut sums = vec![0.0f32; h];
     c.bench_function("transpose-row-sums-128x32", |b| {
-        b.iter(|| kernels::transpose_row_sums(isa, black_box(&x), h, bsz, &mut t, &mut sums))
+        b.iter(|| kernels::transpose_row_sums(isa, black_box(x), h, bsz, &mut t, &mut sums))
     });
 }
 

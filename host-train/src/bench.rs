@@ -136,6 +136,85 @@ fn best_rate_two_threads(macs: f64, f: impl Fn() + Sync) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The operands of the update's main GEMM shapes at the paper's sizes (128 × 128 weights, batch
+/// 32), filled with fixed values in (-0.5, 0.5): timed by [`kernel_rates`] and by the criterion
+/// bench (`benches/td3.rs`). Each shape's C is row-major with row stride `n`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GemmFixture {
+    /// Hidden width (rows and columns of `w`).
+    pub h: usize,
+    /// Batch size.
+    pub bsz: usize,
+    /// An `h × h` weight matrix, row-major.
+    pub w: Vec<f32>,
+    /// An `h × bsz` matrix: the layer input X, the ReLU mask and the δ of the shapes.
+    pub x: Vec<f32>,
+    /// A bias of 0.01 per row.
+    pub bias: Vec<f32>,
+}
+
+impl GemmFixture {
+    /// The fixture at `h` = 128, `bsz` = 32.
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> Self {
+        let (h, bsz) = (128, 32);
+        let w: Vec<f32> = (0..h * h)
+            .map(|i| ((i % 97) as f32 - 48.0) / 97.0)
+            .collect();
+        let x: Vec<f32> = (0..h * bsz)
+            .map(|i| ((i % 89) as f32 - 44.0) / 89.0)
+            .collect();
+        let bias = vec![0.01f32; h];
+        GemmFixture { h, bsz, w, x, bias }
+    }
+
+    /// Forward H = relu(W X + b): `h × bsz`.
+    pub fn forward(&self) -> Gemm<'_> {
+        Gemm {
+            m: self.h,
+            n: self.bsz,
+            k: self.h,
+            a: &self.w,
+            a_rs: 1,
+            a_cs: self.h,
+            b: &self.x,
+            ldb: self.bsz,
+            init: Init::RowBias(&self.bias),
+            post: Post::Relu,
+        }
+    }
+
+    /// Input gradient δ = (Wᵀ δ′) ⊙ [H > 0]: `h × bsz`.
+    pub fn input_grad(&self) -> Gemm<'_> {
+        Gemm {
+            a_rs: self.h,
+            a_cs: 1,
+            init: Init::Zero,
+            post: Post::ReluMask {
+                mask: &self.x,
+                ld: self.bsz,
+            },
+            ..self.forward()
+        }
+    }
+
+    /// Weight gradient X · δᵀ: `h × h`.
+    pub fn weight_grad(&self) -> Gemm<'_> {
+        Gemm {
+            m: self.h,
+            n: self.h,
+            k: self.bsz,
+            a: &self.x,
+            a_rs: self.bsz,
+            a_cs: 1,
+            b: &self.x,
+            ldb: self.h,
+            init: Init::Zero,
+            post: Post::None,
+        }
+    }
+}
+
 /// [`KernelRates`] on AVX2+FMA, or `None` on a CPU without it.
 pub fn kernel_rates() -> Option<KernelRates> {
     let isa = Isa::Avx2Fma;
@@ -147,58 +226,27 @@ pub fn kernel_rates() -> Option<KernelRates> {
     let peak_two_threads = best_rate_two_threads((rounds * FMA_BURST_MACS) as f64, || {
         black_box(kernels::fma_burst(black_box(rounds)));
     });
-    let (h, bsz) = (128, 32);
-    let w: Vec<f32> = (0..h * h)
-        .map(|i| ((i % 97) as f32 - 48.0) / 97.0)
-        .collect();
-    let x: Vec<f32> = (0..h * bsz)
-        .map(|i| ((i % 89) as f32 - 44.0) / 89.0)
-        .collect();
-    let bias = vec![0.01f32; h];
-    let mut out = vec![0.0f32; h * h];
-    let macs = (h * h * bsz) as f64;
-    let mut rate = |g: &Gemm<'_>, ldc: usize| {
+    let f = GemmFixture::new();
+    let mut out = vec![0.0f32; f.h * f.h];
+    let macs = (f.h * f.h * f.bsz) as f64;
+    let mut rate = |g: &Gemm<'_>| {
         best_rate(macs, || {
-            kernels::gemm(isa, black_box(g), Out::Store { c: &mut out, ldc })
+            kernels::gemm(
+                isa,
+                black_box(g),
+                Out::Store {
+                    c: &mut out,
+                    ldc: g.n,
+                },
+            )
         })
-    };
-    let forward = Gemm {
-        m: h,
-        n: bsz,
-        k: h,
-        a: &w,
-        a_rs: 1,
-        a_cs: h,
-        b: &x,
-        ldb: bsz,
-        init: Init::RowBias(&bias),
-        post: Post::Relu,
-    };
-    let input_grad = Gemm {
-        a_rs: h,
-        a_cs: 1,
-        init: Init::Zero,
-        post: Post::ReluMask { mask: &x, ld: bsz },
-        ..forward
-    };
-    let weight_grad = Gemm {
-        m: h,
-        n: h,
-        k: bsz,
-        a: &x,
-        a_rs: bsz,
-        a_cs: 1,
-        b: &x,
-        ldb: h,
-        init: Init::Zero,
-        post: Post::None,
     };
     Some(KernelRates {
         peak,
         peak_two_threads,
-        forward: rate(&forward, bsz),
-        input_grad: rate(&input_grad, bsz),
-        weight_grad: rate(&weight_grad, h),
+        forward: rate(&f.forward()),
+        input_grad: rate(&f.input_grad()),
+        weight_grad: rate(&f.weight_grad()),
     })
 }
 
