@@ -12,8 +12,8 @@
 //! - [`observation`]: the paper's state vector with N_max = 3 slots.
 //! - [`risk`]: the collision-risk metric (share of the constant-action grid that collides).
 //! - [`scenario`] and [`episode`]: a scenario and the episode rules (reward, termination).
-//! - [`scenario_file`]: the byte layout of scenario files (header and 60-byte records), shared
-//!   by veer-train and the firmware.
+//! - [`scenario_file`]: the byte layout of scenario files (96-byte header and 64-byte records,
+//!   60 bytes in format versions 1 and 2), shared by veer-host and the firmware.
 //! - [`baseline`]: the deterministic rules of the random baseline box.
 //! - [`policy`]: the actor's inference from a checksummed weights file, behind the
 //!   [`Policy`](policy::Policy) trait: the f32 actor and the int8

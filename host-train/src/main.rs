@@ -527,7 +527,6 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Sizes rayon's global pool (once per process).
 /// `--threads`, checked: 1 up to 4 per core (more only thrashes; issue 13 saw a load of 300).
 fn check_threads(threads: Option<usize>) -> Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -543,6 +542,7 @@ fn check_threads(threads: Option<usize>) -> Result<()> {
     }
 }
 
+/// Sizes rayon's global pool (once per process).
 fn set_threads(threads: Option<usize>) -> Result<()> {
     check_threads(threads)?;
     if let Some(t) = threads {
