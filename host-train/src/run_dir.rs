@@ -224,26 +224,8 @@ fn parse_metrics(text: &str) -> std::result::Result<Vec<MetricsRow>, String> {
                 cells.len()
             ));
         }
-        let get = |c: usize| -> std::result::Result<f64, String> {
-            let cell = cells[at[c]];
-            cell.parse().map_err(|_| {
-                format!(
-                    "{}: column `{}`: `{cell}` is not a number",
-                    i + 1,
-                    COLUMNS[c]
-                )
-            })
-        };
-        let count = |c: usize| -> std::result::Result<u64, String> {
-            let cell = cells[at[c]];
-            cell.parse().map_err(|_| {
-                format!(
-                    "{}: column `{}`: `{cell}` is not a count",
-                    i + 1,
-                    COLUMNS[c]
-                )
-            })
-        };
+        let get = |c: usize| cell::<f64>(&cells, at[c], c, i + 1, "number");
+        let count = |c: usize| cell::<u64>(&cells, at[c], c, i + 1, "count");
         rows.push(MetricsRow {
             step: count(0)?,
             episodes: count(1)?,
@@ -255,6 +237,19 @@ fn parse_metrics(text: &str) -> std::result::Result<Vec<MetricsRow>, String> {
         });
     }
     Ok(rows)
+}
+
+/// Column `COLUMNS[c]` of a line (at `cells[at]`) parsed as a `what` (its error names both).
+fn cell<T: std::str::FromStr>(
+    cells: &[&str],
+    at: usize,
+    c: usize,
+    line: usize,
+    what: &str,
+) -> std::result::Result<T, String> {
+    let text = cells[at];
+    text.parse()
+        .map_err(|_| format!("{line}: column `{}`: `{text}` is not a {what}", COLUMNS[c]))
 }
 
 /// JSON has no NaN: serde_json writes it as `null`, which must read back as NaN, or a run

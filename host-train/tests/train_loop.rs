@@ -12,7 +12,7 @@ use veer_train::config::{EnvKind, TrainConfig};
 use veer_train::export::ActorParams;
 use veer_train::run_dir::RunDir;
 use veer_train::td3::Hyperparameters;
-use veer_train::train::{train, Show};
+use veer_train::train::{train, Show, TrainReport};
 
 fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let pool = dir.join("pm.pool");
@@ -33,6 +33,18 @@ fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     )
     .unwrap();
     (pool, val)
+}
+
+/// One training run of `cfg` in `dir` on one thread, quietly, stopped at its first episode
+/// boundary when `stop`.
+fn run(
+    cfg: &TrainConfig,
+    dir: impl AsRef<Path>,
+    resume: bool,
+    stop: bool,
+) -> anyhow::Result<TrainReport> {
+    let dir = RunDir::new(dir.as_ref());
+    train(cfg, &dir, resume, &AtomicBool::new(stop), Show::Quiet, 1)
 }
 
 fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
@@ -62,15 +74,7 @@ fn smoke_training_gives_finite_losses_and_a_valid_export() {
     let (pool, val) = fixtures(tmp.path());
     for env in [EnvKind::Scenarios, EnvKind::Baseline] {
         let dir = tmp.path().join(format!("{env:?}"));
-        let r = train(
-            &config(&pool, &val, env, 3000),
-            &RunDir::new(&dir),
-            false,
-            &AtomicBool::new(false),
-            Show::Quiet,
-            1,
-        )
-        .unwrap();
+        let r = run(&config(&pool, &val, env, 3000), &dir, false, false).unwrap();
         assert_eq!(r.steps, 3000);
         assert!(r.episodes > 0 && !r.interrupted);
         let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
@@ -106,38 +110,14 @@ fn interrupted_runs_resume_bit_identically() {
     let (pool, val) = fixtures(tmp.path());
     let cfg = config(&pool, &val, EnvKind::Scenarios, 2500);
     let straight = tmp.path().join("straight");
-    train(
-        &cfg,
-        &RunDir::new(&straight),
-        false,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    run(&cfg, &straight, false, false).unwrap();
 
     // Interrupted twice (a stop request ends each invocation at its first episode boundary),
     // then resumed to the end, the last piece with the updates on two threads.
     let pieces = tmp.path().join("pieces");
-    let r = train(
-        &cfg,
-        &RunDir::new(&pieces),
-        false,
-        &AtomicBool::new(true),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    let r = run(&cfg, &pieces, false, true).unwrap();
     assert!(r.interrupted && r.steps < 2500);
-    let r = train(
-        &cfg,
-        &RunDir::new(&pieces),
-        true,
-        &AtomicBool::new(true),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    let r = run(&cfg, &pieces, true, true).unwrap();
     assert!(r.interrupted && r.steps < 2500);
     let r = train(
         &cfg,
@@ -157,25 +137,9 @@ fn interrupted_runs_resume_bit_identically() {
         );
     }
     // A fresh run refuses to overwrite, and a resume with another config is refused.
-    assert!(train(
-        &cfg,
-        &RunDir::new(&pieces),
-        false,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1
-    )
-    .is_err());
+    assert!(run(&cfg, &pieces, false, false).is_err());
     let other = TrainConfig { seed: 10, ..cfg };
-    assert!(train(
-        &other,
-        &RunDir::new(&pieces),
-        true,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1
-    )
-    .is_err());
+    assert!(run(&other, &pieces, true, false).is_err());
 }
 
 #[test]
@@ -192,26 +156,10 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     let mut outputs = Vec::new();
     for name in ["a", "b"] {
         let dir = tmp.path().join(name);
-        let r = train(
-            &base,
-            &RunDir::new(&dir),
-            false,
-            &AtomicBool::new(false),
-            Show::Quiet,
-            1,
-        )
-        .unwrap();
+        let r = run(&base, &dir, false, false).unwrap();
         assert_eq!(r.steps, 1500);
         let plain = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-        let r = train(
-            &qat,
-            &RunDir::new(&dir),
-            true,
-            &AtomicBool::new(false),
-            Show::Quiet,
-            1,
-        )
-        .unwrap();
+        let r = run(&qat, &dir, true, false).unwrap();
         assert_eq!(r.steps, 2500);
         let tuned = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
         // The plain part of the history is kept as it was.
@@ -231,15 +179,7 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
         qat_from: Some(1000),
         ..base
     };
-    let err = train(
-        &rewrite,
-        &RunDir::new(tmp.path().join("a")),
-        true,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap_err();
+    let err = run(&rewrite, tmp.path().join("a"), true, false).unwrap_err();
     assert!(err.to_string().contains("not yet trained"), "{err}");
 }
 
@@ -254,27 +194,11 @@ fn a_run_validated_during_warm_up_resumes() {
         ..config(&pool, &val, EnvKind::Scenarios, 250)
     };
     let dir = tmp.path().join("warm");
-    train(
-        &cfg,
-        &RunDir::new(&dir),
-        false,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    run(&cfg, &dir, false, false).unwrap();
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert!(csv.lines().nth(1).unwrap().ends_with("NaN,NaN"), "{csv}");
     let more = TrainConfig { steps: 600, ..cfg };
-    let r = train(
-        &more,
-        &RunDir::new(&dir),
-        true,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    let r = run(&more, &dir, true, false).unwrap();
     assert_eq!(r.steps, 600);
 }
 
@@ -286,15 +210,7 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
     let (pool, val) = fixtures(tmp.path());
     let cfg = config(&pool, &val, EnvKind::Baseline, 400);
     let dir = tmp.path().join("run");
-    train(
-        &cfg,
-        &RunDir::new(&dir),
-        false,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    run(&cfg, &dir, false, false).unwrap();
     let more = TrainConfig {
         steps: 800,
         ..cfg.clone()
@@ -320,15 +236,7 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
             "td3.hidden_neurons",
         ),
     ] {
-        let err = train(
-            &edited,
-            &RunDir::new(&dir),
-            true,
-            &AtomicBool::new(false),
-            Show::Quiet,
-            1,
-        )
-        .unwrap_err();
+        let err = run(&edited, &dir, true, false).unwrap_err();
         assert!(
             err.to_string().contains(&format!("trained with {key} =")),
             "{err}"
@@ -342,26 +250,10 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
     let mut bad = good.clone();
     bad[at] = b'9';
     std::fs::write(&ck, &bad).unwrap();
-    let err = train(
-        &more,
-        &RunDir::new(&dir),
-        true,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap_err();
+    let err = run(&more, &dir, true, false).unwrap_err();
     assert!(format!("{err:#}").contains("checksum mismatch"), "{err:#}");
     std::fs::write(&ck, &good).unwrap();
-    train(
-        &more,
-        &RunDir::new(&dir),
-        true,
-        &AtomicBool::new(false),
-        Show::Quiet,
-        1,
-    )
-    .unwrap();
+    run(&more, &dir, true, false).unwrap();
 
     // Bad flag combinations: refused, and the new run directory is not created.
     let fresh = tmp.path().join("fresh");
@@ -382,15 +274,7 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
         (late_qat, "would never start"),
         (no_val, "missing.val"),
     ] {
-        let err = train(
-            &bad,
-            &RunDir::new(&fresh),
-            false,
-            &AtomicBool::new(false),
-            Show::Quiet,
-            1,
-        )
-        .unwrap_err();
+        let err = run(&bad, &fresh, false, false).unwrap_err();
         assert!(format!("{err:#}").contains(msg), "{err:#}");
         assert!(!fresh.exists(), "{msg}: left {}", fresh.display());
     }

@@ -287,7 +287,7 @@ pub(super) fn validation_build(a: ValidationBuild) -> Result<()> {
 }
 
 /// Opens a scenario file of any kind and model under `rules`.
-pub(super) fn open_scenarios(path: &Path, rules: ReadRules) -> Result<ScenarioFile> {
+fn open_scenarios(path: &Path, rules: ReadRules) -> Result<ScenarioFile> {
     Ok(ScenarioFile::open_expecting(path, None, None, rules)?)
 }
 

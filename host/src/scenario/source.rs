@@ -57,16 +57,6 @@ impl PoolSampler {
         })
     }
 
-    /// The pool.
-    pub fn pool(&self) -> &ScenarioFile {
-        &self.pool
-    }
-
-    /// The sampler.
-    pub fn sampler(&self) -> &Sampler {
-        &self.sampler
-    }
-
     /// Episode `e`'s draw and its scenario (validated by veer-core).
     pub fn scenario(&self, e: u64) -> Result<(Draw, Scenario), FormatError> {
         let d = self.sampler.draw_at(self.seed, e);
