@@ -691,6 +691,7 @@ impl Kvlcc2 {
         self.params.rho * self.params.displacement
     }
 
+    #[inline(always)]
     fn forces_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let p = &self.params;
         let c = T::c;
@@ -762,6 +763,7 @@ impl Kvlcc2 {
         (x_h + x_r + x_p, y_h + y_r, n_h + n_r)
     }
 
+    #[inline(always)]
     fn accel_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let [u, v, r] = nu;
         let (x, y, m) = self.forces_in(k, nu, held);
@@ -775,6 +777,7 @@ impl Kvlcc2 {
     }
 
     /// Rates of the 6-vector (x, y, ψ, u, v, r).
+    #[inline(always)]
     fn rates<T: Real>(&self, k: &Derived<T>, s: &[T; 6], held: &Held<T>) -> [T; 6] {
         let [_, _, psi, u, v, r] = *s;
         let (du, dv, dr) = self.accel_in(k, [u, v, r], held);
@@ -816,34 +819,143 @@ impl Dynamics for Kvlcc2 {
 
     /// The same recurrence as [`Dynamics::step`] in lane form (module doc "Lanes"): one
     /// [`Lanes`] per quantity of the 6-vector, the same equations, bit-identical per lane.
+    ///
+    /// With the `std` feature on x86-64, the lane loops are compiled a second and a third time
+    /// for AVX2 and AVX-512F, and the widest the CPU has is taken at run time (module doc
+    /// "Wider registers"); the bits are the same on every path.
     fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
         inputs: &[Kvlcc2Input; L],
         steps: u32,
-        mut visit: F,
+        visit: F,
     ) -> bool {
-        let k = self.derived::<Lanes<L>>();
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        {
+            match wide_lanes() {
+                // SAFETY: the CPU has AVX-512F (run-time check of `wide_lanes`).
+                #[allow(unsafe_code)]
+                Wide::Avx512 => return unsafe { self.rollout_avx512(start, inputs, steps, visit) },
+                // SAFETY: the CPU has AVX2 (run-time check of `wide_lanes`).
+                #[allow(unsafe_code)]
+                Wide::Avx2 => return unsafe { self.rollout_avx2(start, inputs, steps, visit) },
+                Wide::Baseline => {}
+            }
+        }
+        self.rollout_in(start, inputs, steps, visit)
+    }
+}
+
+/// The widest x86-64 register set the lane roll-outs may use (module doc "Wider registers").
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wide {
+    /// The target's own features (SSE2 on the default x86-64 target).
+    Baseline,
+    /// AVX2: 8 f32 or 4 f64 a register.
+    Avx2,
+    /// AVX-512F: 16 f32 or 8 f64 a register.
+    Avx512,
+}
+
+/// The register set of this CPU, detected once (std's `is_x86_feature_detected!` caches it).
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[inline]
+fn wide_lanes() -> Wide {
+    if std::is_x86_feature_detected!("avx512f") {
+        Wide::Avx512
+    } else if std::is_x86_feature_detected!("avx2") {
+        Wide::Avx2
+    } else {
+        Wide::Baseline
+    }
+}
+
+/// The lane roll-out itself, expanded into each register-set variant. A macro rather than an
+/// inlined function: the RK4 closure must be written inside the `#[target_feature]` function
+/// to be compiled with its features (LLVM does not inline a closure called four times per
+/// step, and a closure takes the target features of the function it is written in).
+macro_rules! rollout_body {
+    ($ship:expr, $start:expr, $inputs:expr, $steps:expr, $visit:expr) => {{
+        let (ship, inputs, mut visit): (&Kvlcc2, &[Kvlcc2Input; L], F) = ($ship, $inputs, $visit);
+        let k = ship.derived::<Lanes<L>>();
         let held = Held {
             n: Lanes(inputs.map(|i| i.n_p)),
             delta: Lanes(inputs.map(|i| i.delta)),
             sin_delta: Lanes(inputs.map(|i| sin(i.delta))),
             cos_delta: Lanes(inputs.map(|i| cos(i.delta))),
         };
-        let n = self.substeps.max(1);
-        let h = self.preset.dt / n as f32;
-        let (p, t) = (&start.pose, &start.twist);
+        let n = ship.substeps.max(1);
+        let h = ship.preset.dt / n as f32;
+        let (p, t) = (&$start.pose, &$start.twist);
         let mut y = [p.x, p.y, p.psi, t.u, t.v, t.r].map(Lanes::<L>::from);
-        for step in 1..=steps {
+        let mut stopped = false;
+        for step in 1..=$steps {
             for _ in 0..n {
-                y = rk4(&y, h, |y| self.rates(&k, y, &held));
+                y = rk4(&y, h, |y| ship.rates(&k, y, &held));
             }
             let [x, yy, psi, ..] = &y;
             if visit(step, &x.0, &yy.0, &psi.0) {
-                return true;
+                stopped = true;
+                break;
             }
         }
-        false
+        stopped
+    }};
+}
+
+impl Kvlcc2 {
+    /// The lane roll-out on the target's own features (SSE2 on the default x86-64 target).
+    fn rollout_in<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        visit: F,
+    ) -> bool {
+        rollout_body!(self, start, inputs, steps, visit)
+    }
+
+    /// [`Kvlcc2::rollout_in`] compiled for AVX2. FMA is deliberately not enabled: Rust never
+    /// contracts `a * b + c` into one, so it would change nothing, and leaving it out makes
+    /// that plain.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    unsafe fn rollout_avx2<
+        const L: usize,
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
+    >(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        visit: F,
+    ) -> bool {
+        rollout_body!(self, start, inputs, steps, visit)
+    }
+
+    /// [`Kvlcc2::rollout_in`] compiled for AVX-512F (no FMA, as [`Kvlcc2::rollout_avx2`]).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[target_feature(enable = "avx512f")]
+    #[allow(unsafe_code)]
+    unsafe fn rollout_avx512<
+        const L: usize,
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
+    >(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        visit: F,
+    ) -> bool {
+        rollout_body!(self, start, inputs, steps, visit)
     }
 }
 

@@ -116,6 +116,7 @@ pub(crate) fn paper_step<M: PaperScheme>(m: &M, s: &State, input: &M::Input, dt:
 
 /// One classical RK4 step of ẏ = f(y) over `h`, for an `N`-dimensional state of scalars `T`
 /// (f32, or a lane of f32 values that runs the same operations on every lane).
+#[inline(always)]
 pub(crate) fn rk4<T, const N: usize>(y: &[T; N], h: f32, f: impl Fn(&[T; N]) -> [T; N]) -> [T; N]
 where
     T: Copy + From<f32> + Add<Output = T> + Mul<Output = T>,
