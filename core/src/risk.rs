@@ -98,7 +98,14 @@ impl Risk {
     }
 }
 
-/// Rollouts evaluated together by [`Dynamics::rollout_lanes`].
+/// Rollouts evaluated together by [`Dynamics::rollout_lanes`]: 16 on x86-64 (two AVX2 or one
+/// AVX-512 register of f32 per quantity; also faster than 8 in SSE2), 8 elsewhere, where the
+/// lanes live on a microcontroller's stack. Every lane's roll-out is its own, so the CR is the
+/// same for any width (docs/benchmarks.md, "KVLCC2 collision risk in lanes").
+#[cfg(target_arch = "x86_64")]
+const LANES: usize = 16;
+/// Rollouts evaluated together by [`Dynamics::rollout_lanes`] (16 on x86-64).
+#[cfg(not(target_arch = "x86_64"))]
 const LANES: usize = 8;
 
 /// Most obstacles one risk evaluation takes (hit masks are `u16`).

@@ -106,7 +106,7 @@
 //! **2 sub-steps** (≤ 1.8e-5 L over 1400 s in all three cases, 8 force evaluations per step).
 //!
 //! # Lanes (the collision-risk roll-outs)
-//! The CR grid rolls out 121 held inputs, 8 at a time in lock step
+//! The CR grid rolls out 121 held inputs, 16 at a time in lock step (8 off x86-64)
 //! ([`Dynamics::rollout_lanes`]). The trait's default steps each lane with the scalar `step`;
 //! the override here runs the same recurrence in *lane form*: one `Lanes<L>` (`[f32; L]`) per
 //! quantity (x, y, ψ, u, v, r and every intermediate of the force model), every operation an
@@ -129,6 +129,22 @@
 //! unchanged (test `ship_cr_lanes` in veer-host, over 10⁴ generated scenarios and
 //! `data/kvlcc2.val`); `step` itself computes what it computed before. Figures:
 //! docs/benchmarks.md, "KVLCC2 collision risk in lanes".
+//!
+//! # Wider registers
+//! With veer-core's `std` feature (every host crate enables it) on x86-64, the lane roll-out
+//! is compiled twice: for the target's own features (SSE2 on the default target) and, in a
+//! `#[target_feature(enable = "avx2")]` function, for AVX2 (8 f32 or 4 f64 a register). The
+//! AVX2 one is taken when `std::is_x86_feature_detected!("avx2")` says the CPU has it (std
+//! detects once and caches). Detection needs std, so `no_std` builds (firmware) and the
+//! default-feature `cargo bench -p veer-core` take the baseline path; the bench of the AVX2 path
+//! is `cargo bench -p veer-core --features std --bench core -- kvlcc2`.
+//!
+//! Both paths compute the **same bits**: the code is the same, only the register width
+//! differs, and FMA is not enabled (Rust never contracts `a * b + c`, so it could not change a
+//! result, but leaving it out makes that plain). Test `avx2_lanes_equal_baseline_lanes`
+//! (`cargo test -p veer-core --features std`) and `ship_cr_lanes` in veer-host (which has std)
+//! check it. An AVX-512F variant was measured and dropped: 1.2× *slower* than AVX2 on the
+//! AVX-512 Xeon of docs/benchmarks.md.
 
 use super::{rk4, Dynamics};
 use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
@@ -820,9 +836,9 @@ impl Dynamics for Kvlcc2 {
     /// The same recurrence as [`Dynamics::step`] in lane form (module doc "Lanes"): one
     /// [`Lanes`] per quantity of the 6-vector, the same equations, bit-identical per lane.
     ///
-    /// With the `std` feature on x86-64, the lane loops are compiled a second and a third time
-    /// for AVX2 and AVX-512F, and the widest the CPU has is taken at run time (module doc
-    /// "Wider registers"); the bits are the same on every path.
+    /// With the `std` feature on x86-64, the lane loops are compiled a second time for AVX2,
+    /// taken at run time when the CPU has it (module doc "Wider registers"); the bits are the
+    /// same on either path.
     fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
@@ -831,43 +847,12 @@ impl Dynamics for Kvlcc2 {
         visit: F,
     ) -> bool {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
-        {
-            match wide_lanes() {
-                // SAFETY: the CPU has AVX-512F (run-time check of `wide_lanes`).
-                #[allow(unsafe_code)]
-                Wide::Avx512 => return unsafe { self.rollout_avx512(start, inputs, steps, visit) },
-                // SAFETY: the CPU has AVX2 (run-time check of `wide_lanes`).
-                #[allow(unsafe_code)]
-                Wide::Avx2 => return unsafe { self.rollout_avx2(start, inputs, steps, visit) },
-                Wide::Baseline => {}
-            }
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (run-time check just above; std caches the answer).
+            #[allow(unsafe_code)]
+            return unsafe { self.rollout_avx2(start, inputs, steps, visit) };
         }
         self.rollout_in(start, inputs, steps, visit)
-    }
-}
-
-/// The widest x86-64 register set the lane roll-outs may use (module doc "Wider registers").
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Wide {
-    /// The target's own features (SSE2 on the default x86-64 target).
-    Baseline,
-    /// AVX2: 8 f32 or 4 f64 a register.
-    Avx2,
-    /// AVX-512F: 16 f32 or 8 f64 a register.
-    Avx512,
-}
-
-/// The register set of this CPU, detected once (std's `is_x86_feature_detected!` caches it).
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
-#[inline]
-fn wide_lanes() -> Wide {
-    if std::is_x86_feature_detected!("avx512f") {
-        Wide::Avx512
-    } else if std::is_x86_feature_detected!("avx2") {
-        Wide::Avx2
-    } else {
-        Wide::Baseline
     }
 }
 
@@ -926,26 +911,6 @@ impl Kvlcc2 {
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
     unsafe fn rollout_avx2<
-        const L: usize,
-        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
-    >(
-        &self,
-        start: &State,
-        inputs: &[Kvlcc2Input; L],
-        steps: u32,
-        visit: F,
-    ) -> bool {
-        rollout_body!(self, start, inputs, steps, visit)
-    }
-
-    /// [`Kvlcc2::rollout_in`] compiled for AVX-512F (no FMA, as [`Kvlcc2::rollout_avx2`]).
-    ///
-    /// # Safety
-    /// The CPU must have AVX-512F.
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    #[target_feature(enable = "avx512f")]
-    #[allow(unsafe_code)]
-    unsafe fn rollout_avx512<
         const L: usize,
         F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
     >(
@@ -1096,6 +1061,47 @@ mod tests {
         }
         assert!(s.twist.v == 0.0 && s.twist.r == 0.0 && s.pose.y == 0.0);
         assert!(last < 6.0, "{last}");
+    }
+
+    /// The AVX2 roll-out gives the bits of the baseline one (module doc "Wider registers").
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[test]
+    fn avx2_lanes_equal_baseline_lanes() {
+        if !std::is_x86_feature_detected!("avx2") {
+            std::eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let m = ship();
+        let inputs: [Kvlcc2Input; 16] = core::array::from_fn(|i| {
+            m.input_at(i as f32 / 7.5 - 1.0, ((i * 5) % 16) as f32 / 7.5 - 1.0)
+        });
+        for s0 in [
+            State::new(0.0, 0.0, 0.3, 7.0, 0.0, 1e-3),
+            State::new(-50.0, 20.0, -2.0, 4.0, -0.2, -4e-3),
+            State::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        ] {
+            let mut runs = [std::vec::Vec::new(), std::vec::Vec::new()];
+            for (wide, out) in [false, true].into_iter().zip(&mut runs) {
+                let visit = |_: u32, x: &[f32; 16], y: &[f32; 16], p: &[f32; 16]| {
+                    out.extend(x.iter().chain(y).chain(p).map(|v| v.to_bits()));
+                    false
+                };
+                if wide {
+                    // SAFETY: the CPU has AVX2 (checked above).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        m.rollout_avx2(&s0, &inputs, 120, visit)
+                    };
+                } else {
+                    m.rollout_in(&s0, &inputs, 120, visit);
+                }
+            }
+            assert_eq!(runs[0].len(), 120 * 48);
+            assert!(
+                runs[0] == runs[1],
+                "AVX2 lanes differ from the baseline from {s0:?}"
+            );
+        }
     }
 
     #[test]
