@@ -856,10 +856,12 @@ impl Dynamics for Kvlcc2 {
     }
 }
 
-/// The lane roll-out itself, expanded into each register-set variant. A macro rather than an
-/// inlined function: the RK4 closure must be written inside the `#[target_feature]` function
-/// to be compiled with its features (LLVM does not inline a closure called four times per
-/// step, and a closure takes the target features of the function it is written in).
+/// The lane roll-out itself, expanded into each register-set variant. A function only runs
+/// with the features of the function it was *compiled* in, so everything the lanes do must end
+/// up inside `rollout_avx2`: `rates`, `accel_in`, `forces_in` and `rk4` are `#[inline(always)]`,
+/// and this is a macro rather than a function so that the RK4 closure is written inside the
+/// `#[target_feature]` function (a closure takes the target features of the function it is
+/// written in), whether or not LLVM inlines it into its four call sites.
 macro_rules! rollout_body {
     ($ship:expr, $start:expr, $inputs:expr, $steps:expr, $visit:expr) => {{
         let (ship, inputs, mut visit): (&Kvlcc2, &[Kvlcc2Input; L], F) = ($ship, $inputs, $visit);
