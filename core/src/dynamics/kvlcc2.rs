@@ -106,7 +106,7 @@
 //! **2 sub-steps** (≤ 1.8e-5 L over 1400 s in all three cases, 8 force evaluations per step).
 //!
 //! # Lanes (the collision-risk roll-outs)
-//! The CR grid rolls out 121 held inputs, 8 at a time in lock step
+//! The CR grid rolls out 121 held inputs, 16 at a time in lock step (8 off x86-64)
 //! ([`Dynamics::rollout_lanes`]). The trait's default steps each lane with the scalar `step`;
 //! the override here runs the same recurrence in *lane form*: one `Lanes<L>` (`[f32; L]`) per
 //! quantity (x, y, ψ, u, v, r and every intermediate of the force model), every operation an
@@ -129,6 +129,22 @@
 //! unchanged (test `ship_cr_lanes` in veer-host, over 10⁴ generated scenarios and
 //! `data/kvlcc2.val`); `step` itself computes what it computed before. Figures:
 //! docs/benchmarks.md, "KVLCC2 collision risk in lanes".
+//!
+//! # Wider registers
+//! With veer-core's `std` feature (every host crate enables it) on x86-64, the lane roll-out
+//! is compiled twice: for the target's own features (SSE2 on the default target) and, in a
+//! `#[target_feature(enable = "avx2")]` function, for AVX2 (8 f32 or 4 f64 a register). The
+//! AVX2 one is taken when `std::is_x86_feature_detected!("avx2")` says the CPU has it (std
+//! detects once and caches). Detection needs std, so `no_std` builds (firmware) and the
+//! default-feature `cargo bench -p veer-core` take the baseline path; the bench of the AVX2 path
+//! is `cargo bench -p veer-core --features std --bench core -- kvlcc2`.
+//!
+//! Both paths compute the **same bits**: the code is the same, only the register width
+//! differs, and FMA is not enabled (Rust never contracts `a * b + c`, so it could not change a
+//! result, but leaving it out makes that plain). Test `avx2_lanes_equal_baseline_lanes`
+//! (`cargo test -p veer-core --features std`) and `ship_cr_lanes` in veer-host (which has std)
+//! check it. An AVX-512F variant was measured and dropped: 1.2× *slower* than AVX2 on the
+//! AVX-512 Xeon of docs/benchmarks.md.
 
 use super::{rk4, Dynamics};
 use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
@@ -691,6 +707,7 @@ impl Kvlcc2 {
         self.params.rho * self.params.displacement
     }
 
+    #[inline(always)]
     fn forces_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let p = &self.params;
         let c = T::c;
@@ -762,6 +779,7 @@ impl Kvlcc2 {
         (x_h + x_r + x_p, y_h + y_r, n_h + n_r)
     }
 
+    #[inline(always)]
     fn accel_in<T: Real>(&self, k: &Derived<T>, nu: [T; 3], held: &Held<T>) -> (T, T, T) {
         let [u, v, r] = nu;
         let (x, y, m) = self.forces_in(k, nu, held);
@@ -775,6 +793,7 @@ impl Kvlcc2 {
     }
 
     /// Rates of the 6-vector (x, y, ψ, u, v, r).
+    #[inline(always)]
     fn rates<T: Real>(&self, k: &Derived<T>, s: &[T; 6], held: &Held<T>) -> [T; 6] {
         let [_, _, psi, u, v, r] = *s;
         let (du, dv, dr) = self.accel_in(k, [u, v, r], held);
@@ -816,34 +835,94 @@ impl Dynamics for Kvlcc2 {
 
     /// The same recurrence as [`Dynamics::step`] in lane form (module doc "Lanes"): one
     /// [`Lanes`] per quantity of the 6-vector, the same equations, bit-identical per lane.
+    ///
+    /// With the `std` feature on x86-64, the lane loops are compiled a second time for AVX2,
+    /// taken at run time when the CPU has it (module doc "Wider registers"); the bits are the
+    /// same on either path.
     fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
         &self,
         start: &State,
         inputs: &[Kvlcc2Input; L],
         steps: u32,
-        mut visit: F,
+        visit: F,
     ) -> bool {
-        let k = self.derived::<Lanes<L>>();
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (run-time check just above; std caches the answer).
+            #[allow(unsafe_code)]
+            return unsafe { self.rollout_avx2(start, inputs, steps, visit) };
+        }
+        self.rollout_in(start, inputs, steps, visit)
+    }
+}
+
+/// The lane roll-out itself, expanded into each register-set variant. A function only runs
+/// with the features of the function it was *compiled* in, so everything the lanes do must end
+/// up inside `rollout_avx2`: `rates`, `accel_in`, `forces_in` and `rk4` are `#[inline(always)]`,
+/// and this is a macro rather than a function so that the RK4 closure is written inside the
+/// `#[target_feature]` function (a closure takes the target features of the function it is
+/// written in), whether or not LLVM inlines it into its four call sites.
+macro_rules! rollout_body {
+    ($ship:expr, $start:expr, $inputs:expr, $steps:expr, $visit:expr) => {{
+        let (ship, inputs, mut visit): (&Kvlcc2, &[Kvlcc2Input; L], F) = ($ship, $inputs, $visit);
+        let k = ship.derived::<Lanes<L>>();
         let held = Held {
             n: Lanes(inputs.map(|i| i.n_p)),
             delta: Lanes(inputs.map(|i| i.delta)),
             sin_delta: Lanes(inputs.map(|i| sin(i.delta))),
             cos_delta: Lanes(inputs.map(|i| cos(i.delta))),
         };
-        let n = self.substeps.max(1);
-        let h = self.preset.dt / n as f32;
-        let (p, t) = (&start.pose, &start.twist);
+        let n = ship.substeps.max(1);
+        let h = ship.preset.dt / n as f32;
+        let (p, t) = (&$start.pose, &$start.twist);
         let mut y = [p.x, p.y, p.psi, t.u, t.v, t.r].map(Lanes::<L>::from);
-        for step in 1..=steps {
+        let mut stopped = false;
+        for step in 1..=$steps {
             for _ in 0..n {
-                y = rk4(&y, h, |y| self.rates(&k, y, &held));
+                y = rk4(&y, h, |y| ship.rates(&k, y, &held));
             }
             let [x, yy, psi, ..] = &y;
             if visit(step, &x.0, &yy.0, &psi.0) {
-                return true;
+                stopped = true;
+                break;
             }
         }
-        false
+        stopped
+    }};
+}
+
+impl Kvlcc2 {
+    /// The lane roll-out on the target's own features (SSE2 on the default x86-64 target).
+    fn rollout_in<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        visit: F,
+    ) -> bool {
+        rollout_body!(self, start, inputs, steps, visit)
+    }
+
+    /// [`Kvlcc2::rollout_in`] compiled for AVX2. FMA is deliberately not enabled: Rust never
+    /// contracts `a * b + c` into one, so it would change nothing, and leaving it out makes
+    /// that plain.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    unsafe fn rollout_avx2<
+        const L: usize,
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
+    >(
+        &self,
+        start: &State,
+        inputs: &[Kvlcc2Input; L],
+        steps: u32,
+        visit: F,
+    ) -> bool {
+        rollout_body!(self, start, inputs, steps, visit)
     }
 }
 
@@ -984,6 +1063,47 @@ mod tests {
         }
         assert!(s.twist.v == 0.0 && s.twist.r == 0.0 && s.pose.y == 0.0);
         assert!(last < 6.0, "{last}");
+    }
+
+    /// The AVX2 roll-out gives the bits of the baseline one (module doc "Wider registers").
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[test]
+    fn avx2_lanes_equal_baseline_lanes() {
+        if !std::is_x86_feature_detected!("avx2") {
+            std::eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let m = ship();
+        let inputs: [Kvlcc2Input; 16] = core::array::from_fn(|i| {
+            m.input_at(i as f32 / 7.5 - 1.0, ((i * 5) % 16) as f32 / 7.5 - 1.0)
+        });
+        for s0 in [
+            State::new(0.0, 0.0, 0.3, 7.0, 0.0, 1e-3),
+            State::new(-50.0, 20.0, -2.0, 4.0, -0.2, -4e-3),
+            State::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        ] {
+            let mut runs = [std::vec::Vec::new(), std::vec::Vec::new()];
+            for (wide, out) in [false, true].into_iter().zip(&mut runs) {
+                let visit = |_: u32, x: &[f32; 16], y: &[f32; 16], p: &[f32; 16]| {
+                    out.extend(x.iter().chain(y).chain(p).map(|v| v.to_bits()));
+                    false
+                };
+                if wide {
+                    // SAFETY: the CPU has AVX2 (checked above).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        m.rollout_avx2(&s0, &inputs, 120, visit)
+                    };
+                } else {
+                    m.rollout_in(&s0, &inputs, 120, visit);
+                }
+            }
+            assert_eq!(runs[0].len(), 120 * 48);
+            assert!(
+                runs[0] == runs[1],
+                "AVX2 lanes differ from the baseline from {s0:?}"
+            );
+        }
     }
 
     #[test]
