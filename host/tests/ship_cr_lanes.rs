@@ -1,11 +1,14 @@
-//! The KVLCC2 collision risk in lane form (`Kvlcc2::rollout_lanes`) against the default
-//! roll-out, which steps every lane with the scalar `Kvlcc2::step`: the lane form is
-//! bit-identical, so every generated record (placements and CR) is the same byte for byte, and
-//! the shipped `data/kvlcc2.val` keeps every stored CR.
+//! The KVLCC2 collision risk in lane form (`Kvlcc2::rollout_lanes`, whose sin/cos, atan2 and
+//! exp are f32 polynomials a few ulp from libm: core/src/math/lanes.rs) against the trait's
+//! default roll-out, which steps every lane with the scalar `Kvlcc2::step` (what the episode
+//! and the firmware run). The two are not bit-identical, so a roll-out that grazes the
+//! collision distance can end on the other side of it; the test holds them to the agreement
+//! the issue asks for: the CR equal on ≥ 99.9 % of generated scenarios and never more than one
+//! hit apart. The shipped `data/kvlcc2.val` keeps every stored CR (it was built by the lanes).
 //!
-//! The scalar path costs about 35 ms of CPU per ship scenario (the lanes about 11 ms), so the
-//! default test takes a sample of [`SAMPLE`] scenarios; the full check over 10⁴ scenarios on
-//! every core is `cargo test --release -p veer-host --test ship_cr_lanes -- --ignored`
+//! The scalar path costs ≈ 20 ms of CPU per ship scenario (the lanes ≈ 2 ms), so the default
+//! test takes a sample of [`SAMPLE`] scenarios; the full check over 10⁴ scenarios on every
+//! core is `cargo test --release -p veer-host --test ship_cr_lanes -- --ignored`
 //! (docs/benchmarks.md).
 
 use rayon::prelude::*;
@@ -37,43 +40,69 @@ impl Dynamics for ScalarShip {
 /// Scenarios of the default test.
 const SAMPLE: u64 = 160;
 
-/// Records `from..to` of seed `seed` generated with the lanes and with the scalar default;
-/// returns how many differ (placements or CR), after printing the first few.
-fn disagreements(seed: u64, from: u64, to: u64) -> usize {
-    let lanes = Generator::new(Kvlcc2::default(), Grid::default(), seed);
-    let scalar = Generator::new(ScalarShip::default(), Grid::default(), seed);
-    let bad: Vec<u64> = (from..to)
-        .into_par_iter()
-        .filter(|&i| lanes.record(i).to_bytes() != scalar.record(i).to_bytes())
-        .collect();
-    for &i in bad.iter().take(5) {
-        eprintln!(
-            "record {i}: lanes {:?} scalar {:?}",
-            lanes.record(i),
-            scalar.record(i)
-        );
+/// How the lane CR and the scalar CR compare over some scenarios.
+#[derive(Debug, Default)]
+struct Agreement {
+    scenarios: usize,
+    /// Scenarios whose two CRs differ.
+    differ: usize,
+    /// The largest difference in hits.
+    worst: u32,
+}
+
+impl Agreement {
+    /// Whether it meets the bound: equal on ≥ 99.9 %, never more than 1 hit apart.
+    fn holds(&self) -> bool {
+        self.differ * 1000 <= self.scenarios && self.worst <= 1
     }
-    bad.len()
+}
+
+/// Records `from..to` of seed `seed` (generated with the lanes, as `pool build` does), their
+/// CR with the lanes and with the scalar default; prints the first few that differ.
+fn agreement(seed: u64, from: u64, to: u64) -> Agreement {
+    let lanes = Generator::new(Kvlcc2::default(), Grid::default(), seed);
+    let (ship, scalar, grid) = (Kvlcc2::default(), ScalarShip::default(), Grid::default());
+    let gaps: Vec<(u64, u32, u32)> = (from..to)
+        .into_par_iter()
+        .map(|i| {
+            let s = lanes.record(i).scenario().unwrap();
+            let (a, b) = (
+                collision_risk(&ship, &s, &grid).hits,
+                collision_risk(&scalar, &s, &grid).hits,
+            );
+            (i, a, b)
+        })
+        .filter(|&(_, a, b)| a != b)
+        .collect();
+    for (i, a, b) in gaps.iter().take(5) {
+        eprintln!("record {i}: lanes {a} hits, scalar {b}");
+    }
+    Agreement {
+        scenarios: (to - from) as usize,
+        differ: gaps.len(),
+        worst: gaps
+            .iter()
+            .map(|&(_, a, b)| a.abs_diff(b))
+            .max()
+            .unwrap_or(0),
+    }
 }
 
 #[test]
-fn ship_lane_cr_equals_scalar_cr_on_generated_scenarios() {
+fn ship_lane_cr_agrees_with_scalar_cr_on_generated_scenarios() {
     assert_eq!(Kvlcc2::default().preset.profile, RiskProfile::Authors);
-    assert_eq!(disagreements(2025, 0, SAMPLE), 0);
+    let a = agreement(2025, 0, SAMPLE);
+    assert!(a.holds(), "{a:?}");
 }
 
-/// The same over 10⁴ scenarios (about 4 min on 2 cores): run with `--ignored`.
+/// The same over 10⁴ scenarios (≈ 2 min on 2 cores in release): run with `--ignored`.
 #[test]
 #[ignore]
-fn ship_lane_cr_equals_scalar_cr_on_10k_generated_scenarios() {
-    let n = 10_000;
+fn ship_lane_cr_agrees_with_scalar_cr_on_10k_generated_scenarios() {
     let t = std::time::Instant::now();
-    let bad = disagreements(7, 0, n);
-    eprintln!(
-        "{n} ship scenarios, {bad} disagreements, {:.1?}",
-        t.elapsed()
-    );
-    assert_eq!(bad, 0);
+    let a = agreement(7, 0, 10_000);
+    eprintln!("{a:?}, {:.1?}", t.elapsed());
+    assert!(a.holds(), "{a:?}");
 }
 
 /// Every record of the shipped KVLCC2 validation set keeps its stored CR.

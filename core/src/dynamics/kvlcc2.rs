@@ -120,15 +120,16 @@
 //! they replaced. sin δ and cos δ are taken once per step (once per roll-out in lanes) instead of
 //! in each of the 8 force evaluations: the same values.
 //!
-//! The lanes are **bit-identical** to `step`: each lane performs the same f32 operations in the
-//! same order (IEEE `+ − × ÷` and `sqrt` round the same in SIMD as in scalar code; Rust does not
-//! contract into FMA), and the transcendental functions are [`crate::math::lanes`], libm's
-//! `sinf`, `cosf`, `atan2f` and `expf` restated without branches, with the same bits as the
-//! scalar calls (test `lane_math_is_bit_identical_to_scalar`). So the CR, the generator's
-//! placements (which come from a 1-lane roll-out) and every shipped pool and validation set are
-//! unchanged (test `ship_cr_lanes` in veer-host, over 10⁴ generated scenarios and
-//! `data/kvlcc2.val`); `step` itself computes what it computed before. Figures:
-//! docs/benchmarks.md, "KVLCC2 collision risk in lanes".
+//! The lanes **agree with** `step` rather than matching its bits: each lane performs the same
+//! f32 operations in the same order (IEEE `+ − × ÷` and `sqrt` round the same in SIMD as in
+//! scalar code; Rust does not contract into FMA), but sin/cos, atan2 and exp are
+//! [`crate::math::lanes`]' f32 polynomials, within 1–3 ulp of the correctly rounded value
+//! (libm's are within 1), because libm's own algorithms restated in lanes (f64 kernels, every
+//! range reduced in every lane) took two thirds of the lanes' time. A roll-out that grazes the
+//! collision distance could therefore end on the other side of it; over 10⁴ generated ship
+//! scenarios none did (the CR equal on all of them, test `ship_cr_lanes` in veer-host, which
+//! holds it to ≥ 99.9 % equal and never more than one hit apart). `step` itself, the episode and
+//! the firmware are unchanged. Figures: docs/benchmarks.md, "KVLCC2 collision risk in lanes".
 //!
 //! # Wider registers
 //! With veer-core's `std` feature (every host crate enables it) on x86-64, the lane roll-out
@@ -139,12 +140,12 @@
 //! default-feature `cargo bench -p veer-core` take the baseline path; the bench of the AVX2 path
 //! is `cargo bench -p veer-core --features std --bench core -- kvlcc2`.
 //!
-//! Both paths compute the **same bits**: the code is the same, only the register width
-//! differs, and FMA is not enabled (Rust never contracts `a * b + c`, so it could not change a
-//! result, but leaving it out makes that plain). Test `avx2_lanes_equal_baseline_lanes`
+//! Both paths compute the **same bits**: the code is the same (the polynomials included), only
+//! the register width differs, and FMA is not enabled (Rust never contracts `a * b + c`, so it
+//! could not change a result, but leaving it out makes that plain). Test `avx2_lanes_equal_baseline_lanes`
 //! (`cargo test -p veer-core --features std`) and `ship_cr_lanes` in veer-host (which has std)
 //! check it. An AVX-512F variant was measured and dropped: 1.2× *slower* than AVX2 on the
-//! AVX-512 Xeon of docs/benchmarks.md.
+//! AVX-512 Xeon of docs/benchmarks.md with the exact lane math, 1.5× with the polynomials.
 
 use super::{rk4, Dynamics};
 use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
@@ -498,7 +499,7 @@ impl Real for f64 {
 
 /// `L` f32 values evaluated together: every operation is an index loop over the lanes (which
 /// LLVM vectorises), every function is [`crate::math::lanes`], the lane form of
-/// [`crate::math`] with the same bits per lane.
+/// [`crate::math`] (f32 polynomials within a few ulp of it).
 #[derive(Debug, Clone, Copy)]
 struct Lanes<const L: usize>([f32; L]);
 
@@ -834,7 +835,8 @@ impl Dynamics for Kvlcc2 {
     }
 
     /// The same recurrence as [`Dynamics::step`] in lane form (module doc "Lanes"): one
-    /// [`Lanes`] per quantity of the 6-vector, the same equations, bit-identical per lane.
+    /// [`Lanes`] per quantity of the 6-vector, the same equations, each lane within a few ulp
+    /// of `step` (the lane math's polynomials).
     ///
     /// With the `std` feature on x86-64, the lane loops are compiled a second time for AVX2,
     /// taken at run time when the CPU has it (module doc "Wider registers"); the bits are the

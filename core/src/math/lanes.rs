@@ -1,297 +1,211 @@
-//! The math backend in lane form: `L` arguments at once, each result bit-identical to the scalar
-//! function of [`crate::math`] on that lane.
+//! The math backend in lane form: `L` arguments at once, every line an index loop over the
+//! lanes that LLVM runs in SIMD registers. Used by the ship's collision-risk roll-outs
+//! (`Kvlcc2::rollout_lanes`), whose 121 held inputs integrate the MMG model in lock step.
 //!
-//! The scalar libm calls are opaque to the compiler (branches on the argument's range, and
-//! `sqrtf` is inline assembly on x86-64), so a loop over lanes that calls them runs lane by
-//! lane. Here `sin`/`cos`, `atan2` and `exp` are libm 0.2's own algorithms (FreeBSD's `sinf`,
-//! `cosf`, `atan2f`/`atanf`, `expf`) restated without branches: every lane computes the reduced
-//! argument of its range and the polynomial of its kernel, and a select picks what the scalar
-//! branch would have returned. The floating-point operations of each lane are the scalar
-//! function's, in its order, so the results are its bits; index loops over fixed-size arrays let
-//! LLVM run them in SIMD registers. Arguments outside the common range (NaN, ±∞, |x| ≥ 2²⁸·π/2
-//! for sin/cos, |x| ≥ 87.3 for exp, x = 1 or a ratio beyond 2²⁶ for atan2) are recomputed by the
-//! scalar function for the lanes that have them, after the loop. `sqrt` is SSE's `sqrtps` on
-//! x86-64 (correctly rounded, as libm's `sqrtss`) and libm's `sqrtf` per lane elsewhere.
+//! # Accuracy, not libm's bits
+//! `sin`/`cos`, `atan2` and `exp` are f32 polynomials after a branch-free argument reduction
+//! (Cephes' `sinf`/`cosf`, `atanf` and `expf` constants; no f64, no table): a few ulp from the
+//! correctly rounded value instead of libm's bits. The scalar libm calls are opaque to the
+//! vectoriser (branches on the argument's range), and restating libm exactly in lanes (what
+//! this module did before) needs f64 kernels and every range's reduction in every lane, which
+//! cost ≈ 64 % of the lanes' time. The bounds, measured over ≈ 10⁶ arguments each by test
+//! `lane_math_is_within_its_bounds` against libm's f64 functions:
 //!
-//! With the `micromath` feature, `sin`, `cos` and `atan2` call micromath per lane: same bits as
-//! [`crate::math`], not vectorised.
+//! | function | domain of the polynomial | bound (measured worst) |
+//! |---|---|---|
+//! | sin, cos | \|x\| ≤ 8192 | 2 ulp (1.6 / 1.5) |
+//! | atan2 | every finite (y, x) | 3 ulp (2.9) |
+//! | exp | \|x\| < 87 | 1 ulp (0.96) |
 //!
-//! Test `lane_math_is_bit_identical_to_scalar` compares every function with the scalar one on
-//! about 10⁶ arguments per function, range boundaries, signed zeros and specials.
+//! Outside those domains (NaN, ±∞, \|x\| > 8192 for sin/cos, \|x\| ≥ 87 for exp, an infinite
+//! atan2 operand) the lanes that have such an argument are recomputed after the loop by the
+//! scalar function of [`crate::math`], so specials are libm's. `sqrt` and `abs` are exact (SSE's
+//! `sqrtps` on x86-64, correctly rounded as libm's `sqrtf`).
+//!
+//! Every lane performs the same f32 operations in the same order whatever the register width
+//! (no FMA: Rust never contracts `a * b + c`), so a lane's result does not depend on `L`, on
+//! SSE2 or AVX2, or on the target: the same bits everywhere.
+//!
+//! With the `micromath` feature, `sin`, `cos` and `atan2` call micromath per lane: the bits of
+//! [`crate::math`] under that backend, not vectorised.
 
-// The constants are libm's literals, digit for digit (2/π among them, as libm spells it).
-#![allow(clippy::excessive_precision, clippy::approx_constant)]
+// The constants are Cephes' published digits, kept as printed.
+#![allow(clippy::excessive_precision)]
+
+/// `if c { a } else { b }` as a bit mask, which the compiler keeps in vector registers.
+#[inline(always)]
+fn pick(c: bool, a: f32, b: f32) -> f32 {
+    let m = 0u32.wrapping_sub(u32::from(c));
+    f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+/// 1.5·2²³: `(v + ROUND) − ROUND` is v rounded to the nearest integer for |v| < 2²², and the
+/// low bits of `v + ROUND` hold that integer (two's complement modulo 2²²).
+const ROUND: f32 = 12_582_912.0;
 
 #[cfg(not(feature = "micromath"))]
-mod libm_lanes {
-    use core::f64::consts::FRAC_PI_2;
+mod poly {
+    use super::{pick, ROUND};
 
+    // π/2 in three parts; the first two have few significant bits, so q·part is exact for the
+    // |q| ≤ 2¹³ of |x| ≤ 8192 (Cody–Waite).
+    const PIO2_1: f32 = 1.570_312_5;
+    const PIO2_2: f32 = 4.837_512_969_970_703_125e-4;
+    const PIO2_3: f32 = 7.549_789_954_891_882e-8;
+    const FRAC_2_PI: f32 = core::f32::consts::FRAC_2_PI;
+    // Cephes sinf / cosf on [−π/4, π/4].
+    const S1: f32 = -1.666_665_461_1e-1;
+    const S2: f32 = 8.332_160_873_6e-3;
+    const S3: f32 = -1.951_529_589_1e-4;
+    const C1: f32 = 4.166_664_568_298_827e-2;
+    const C2: f32 = -1.388_731_625_493_765e-3;
+    const C3: f32 = 2.443_315_711_809_948e-5;
+    /// Largest |x| of the polynomial sin/cos.
+    const TRIG_MAX: f32 = 8192.0;
+
+    /// Whether the polynomial sin/cos takes `x` (NaN fails the comparison too).
     #[inline(always)]
-    fn f64_abs(x: f64) -> f64 {
-        f64::from_bits(x.to_bits() & !(1 << 63))
+    fn trig_inside(x: f32) -> bool {
+        crate::math::abs(x) <= TRIG_MAX
     }
-    // libm k_sinf / k_cosf.
-    const S1: f64 = -0.166666666416265235595;
-    const S2: f64 = 0.0083333293858894631756;
-    const S3: f64 = -0.000198393348360966317347;
-    const S4: f64 = 0.0000027183114939898219064;
-    const C0: f64 = -0.499999997251031003120;
-    const C1: f64 = 0.0416666233237390631894;
-    const C2: f64 = -0.00138867637746099294692;
-    const C3: f64 = 0.0000243904487962774090654;
-    // libm rem_pio2f (medium size).
-    const TOINT: f64 = 1.5 / f64::EPSILON;
-    const INV_PIO2: f64 = 6.36619772367581382433e-01;
-    const PIO2_1: f64 = 1.57079631090164184570e+00;
-    const PIO2_1T: f64 = 1.58932547735281966916e-08;
 
-    /// (sin x, cos x) per lane, libm's `sinf` and `cosf`.
-    ///
-    /// Both share libm's ranges (|x| ≤ π/4, 3π/4, 5π/4, 7π/4, 9π/4, then the medium reduction):
-    /// in each the kernel argument is t = x − q·π/2 (as f64, ±), and with the kernel results
-    /// s = k_sin(t), c = k_cos(t) libm returns (s, c), (c, −s), (−s, −c) or (−c, s) for q mod 4 =
-    /// 0, 1, 2, 3. The libm forms that negate t (k_sin(−t), k_sin(C1 − x)) equal the negated
-    /// kernel bit for bit: k_sin is odd and k_cos even in every rounding.
+    /// (sin x, cos x) per lane: q = round(x·2/π), t = x − q·π/2 ∈ [−π/4, π/4], the two
+    /// kernels of t, and the quadrant q mod 4 picking (s, c), (c, −s), (−s, −c) or (−c, s).
     #[inline(always)]
     pub fn sin_cos<const L: usize>(x: &[f32; L]) -> ([f32; L], [f32; L]) {
         let (mut sin, mut cos) = ([0.0f32; L], [0.0f32; L]);
         let mut special = 0u32;
         for ((&x, s_out), c_out) in x.iter().zip(&mut sin).zip(&mut cos) {
-            let bits = x.to_bits();
-            let ix = bits & 0x7fff_ffff;
-            let neg = bits >> 31 != 0;
-            let x64 = f64::from(x);
-            // Ranges up to 9π/4: t = x ∓ a·π/2, quadrant ±a (a·π/2 in f64 is libm's constant:
-            // the same product). The selects are written on 64-bit values where they pick f64s.
-            let a = i32::from(ix > 0x3f49_0fda)
-                + i32::from(ix > 0x4016_cbe3)
-                + i32::from(ix > 0x407b_53d1)
-                + i32::from(ix > 0x40af_eddf);
-            let off = f64::from(a) * FRAC_PI_2;
-            // ±1 with the sign of x: x ∓ off = x − (±1·off), the sign flip being exact.
-            let sgn = f64::from_bits((x64.to_bits() & (1 << 63)) | 1f64.to_bits());
-            let t_near = x64 - sgn * off;
-            let q_near = if neg { 4 - a as u32 } else { a as u32 };
-            // Medium reduction (rem_pio2f). n mod 4 is in the low bits of tmp = n + 1.5·2⁵²,
-            // whose unit is 1: the same as libm's `(tmp − TOINT) as i32 & 3`.
-            let tmp = x64 * INV_PIO2 + TOINT;
-            let f_n = tmp - TOINT;
-            let t_med = x64 - f_n * PIO2_1 - f_n * PIO2_1T;
-            let q_med = tmp.to_bits() as u32;
-            // |x| ≤ 9π/4, compared in f64 (exact, as the f32 bit patterns are ordered).
-            let near = f64_abs(x64) <= f64::from(f32::from_bits(0x40e2_31d5));
-            let t = if near { t_near } else { t_med };
-            let q = (if ix <= 0x40e2_31d5 { q_near } else { q_med }) & 3;
-            // k_sinf, k_cosf.
+            let inside = trig_inside(x);
+            special |= u32::from(!inside);
+            let x = pick(inside, x, 0.0);
+            let shifted = x * FRAC_2_PI + ROUND;
+            let q = shifted - ROUND;
+            let quadrant = shifted.to_bits();
+            let t = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
             let z = t * t;
-            let w = z * z;
-            let r = S3 + z * S4;
-            let s = z * t;
-            let ks = ((t + s * (S1 + z * S2)) + s * w * r) as f32;
-            let r = C2 + z * C3;
-            let kc = (((1.0 + z * C0) + w * C1) + (w * z) * r) as f32;
-            let odd = q & 1 != 0;
-            let (p, o) = if odd { (kc, ks) } else { (ks, kc) };
-            let sv = if q & 2 != 0 { -p } else { p };
-            let cv = if (q + 1) & 2 != 0 { -o } else { o };
-            // |x| < 2⁻¹²: sin x = x, cos x = 1.
-            let tiny = ix < 0x3980_0000;
-            *s_out = if tiny { x } else { sv };
-            *c_out = if tiny { 1.0 } else { cv };
-            special |= u32::from(ix >= 0x4dc9_0fdb);
+            let s = ((S3 * z + S2) * z + S1) * z * t + t;
+            let c = ((C3 * z + C2) * z + C1) * z * z - 0.5 * z + 1.0;
+            let odd = quadrant & 1 != 0;
+            let (p, o) = (pick(odd, c, s), pick(odd, s, c));
+            *s_out = pick(quadrant & 2 != 0, -p, p);
+            *c_out = pick(quadrant.wrapping_add(1) & 2 != 0, -o, o);
         }
         if special != 0 {
             for ((&x, s), c) in x.iter().zip(&mut sin).zip(&mut cos) {
-                if x.to_bits() & 0x7fff_ffff >= 0x4dc9_0fdb {
-                    (*s, *c) = (libm::sinf(x), libm::cosf(x));
+                if !trig_inside(x) {
+                    (*s, *c) = crate::math::sin_cos(x);
                 }
             }
         }
         (sin, cos)
     }
 
-    // libm atanf / atan2f.
-    const ATAN_HI: [f32; 4] = [
-        4.6364760399e-01,
-        7.8539812565e-01,
-        9.8279368877e-01,
-        1.5707962513e+00,
-    ];
-    const ATAN_LO: [f32; 4] = [
-        5.0121582440e-09,
-        3.7748947079e-08,
-        3.4473217170e-08,
-        7.5497894159e-08,
-    ];
-    const A_T: [f32; 5] = [
-        3.3333328366e-01,
-        -1.9999158382e-01,
-        1.4253635705e-01,
-        -1.0648017377e-01,
-        6.1687607318e-02,
-    ];
-    const PI: f32 = 3.1415927410e+00;
-    const PI_LO: f32 = -8.7422776573e-08;
+    const FRAC_PI_2: f32 = core::f32::consts::FRAC_PI_2;
+    const FRAC_PI_4: f32 = core::f32::consts::FRAC_PI_4;
+    const PI: f32 = core::f32::consts::PI;
+    /// tan(π/8): above it, atan t = π/4 + atan((t − 1)/(t + 1)).
+    const TAN_PI_8: f32 = 0.414_213_562_373_095;
+    // Cephes atanf on [−tan(π/8), tan(π/8)].
+    const A1: f32 = -3.333_294_915_39e-1;
+    const A2: f32 = 1.997_771_064_78e-1;
+    const A3: f32 = -1.387_768_560_32e-1;
+    const A4: f32 = 8.053_744_495_38e-2;
 
-    /// libm's `atanf` at x ≥ 0 (not NaN), one lane, its branches as selects.
-    #[inline(always)]
-    fn atan_nonneg(x: f32) -> f32 {
-        let ix = x.to_bits();
-        // Argument reduction: below 7/16 x itself (x / 1 = x exactly), else (num / den) of
-        // the interval, each interval overriding the one below.
-        let (mut num, mut den, mut hi, mut lo) = (x, 1.0, 0.0, 0.0);
-        let from = [0x3ee0_0000, 0x3f30_0000, 0x3f98_0000, 0x401c_0000];
-        let forms = [
-            (2. * x - 1., 2. + x),
-            (x - 1., x + 1.),
-            (x - 1.5, 1. + 1.5 * x),
-            (-1., x),
-        ];
-        for (((&from, &(n, d)), &h), &l) in from.iter().zip(&forms).zip(&ATAN_HI).zip(&ATAN_LO) {
-            let inside = ix >= from;
-            num = pick(inside, n, num);
-            den = pick(inside, d, den);
-            hi = pick(inside, h, hi);
-            lo = pick(inside, l, lo);
-        }
-        let xr = num / den;
-        let z = xr * xr;
-        let w = z * z;
-        let s1 = z * (A_T[0] + w * (A_T[2] + w * A_T[4]));
-        let s2 = w * (A_T[1] + w * A_T[3]);
-        let small = xr - xr * (s1 + s2);
-        let reduced = hi - ((xr * (s1 + s2) - lo) - xr);
-        let v = pick(ix >= 0x3ee0_0000, reduced, small);
-        // |x| < 2⁻¹²: x itself; |x| ≥ 2²⁶: atan(∞)_hi (+ 2⁻¹²⁰, which rounds away).
-        let v = pick(ix < 0x3980_0000, x, v);
-        pick(
-            ix >= 0x4c80_0000,
-            ATAN_HI[3] + f32::from_bits(0x0380_0000),
-            v,
-        )
-    }
-
-    /// `if c { a } else { b }` as a bit mask, which the compiler keeps in vector registers.
-    #[inline(always)]
-    fn pick(c: bool, a: f32, b: f32) -> f32 {
-        let m = 0u32.wrapping_sub(u32::from(c));
-        f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
-    }
-
-    /// atan2(y, x) per lane, libm's `atan2f`.
+    /// atan2(y, x) per lane: t = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1] (0 where both are 0),
+    /// atan t by one reduction and a polynomial (one division in all), then π/2 − · where |y| > |x|, π − · where x
+    /// has its sign bit set, − · where y has. Signed zeros come out as IEEE's atan2: ±0 or ±π
+    /// on the x axis, ±π/2 on the y axis.
     #[inline(always)]
     pub fn atan2<const L: usize>(y: &[f32; L], x: &[f32; L]) -> [f32; L] {
         let mut out = [0.0f32; L];
         let mut special = 0u32;
         for ((&y, &x), o) in y.iter().zip(x).zip(&mut out) {
-            let (bx, by) = (x.to_bits(), y.to_bits());
-            let m = ((by >> 31) & 1) | ((bx >> 30) & 2);
-            let (ix, iy) = (bx & 0x7fff_ffff, by & 0x7fff_ffff);
-            // NaN, ±∞ and x = 1 (libm's atanf(y) shortcut) go to the scalar function.
-            special |= u32::from((ix >= 0x7f80_0000) | (iy >= 0x7f80_0000) | (bx == 0x3f80_0000));
-            let ratio = libm_fabs(y / x);
-            let z = pick(
-                (m & 2 != 0) & (iy.wrapping_add(26 << 23) < ix),
-                0.0,
-                atan_nonneg(ratio),
-            );
-            // libm's four cases by the signs: (z − π_lo) − π = −(π − (z − π_lo)) exactly.
-            let (neg_y, neg_x) = (m & 1 != 0, m & 2 != 0);
-            let zx = pick(neg_x, PI - (z - PI_LO), z);
-            let general = pick(neg_y, -zx, zx);
-            let half_pi = pick(neg_y, -PI / 2., PI / 2.);
-            let pi = pick(neg_y, -PI, PI);
-            let on_x_axis = pick(neg_x, pi, y);
-            let steep = (ix == 0) | (ix.wrapping_add(26 << 23) < iy);
-            *o = pick(iy == 0, on_x_axis, pick(steep, half_pi, general));
+            let (ax, ay) = (crate::math::abs(x), crate::math::abs(y));
+            // NaN or ±∞ in either operand: the scalar function.
+            special |= u32::from(!(x.is_finite() & y.is_finite()));
+            let steep = ay > ax;
+            let (num, den) = (pick(steep, ax, ay), pick(steep, ay, ax));
+            // t = num/den, reduced where t > tan(π/8) to (t − 1)/(t + 1) = (num − den)/(num +
+            // den): one division either way.
+            let far = num > TAN_PI_8 * den;
+            let (n, d) = (pick(far, num - den, num), pick(far, num + den, den));
+            let tr = pick(den > 0.0, n / d, 0.0);
+            let z = tr * tr;
+            let a = (((A4 * z + A3) * z + A2) * z + A1) * z * tr + tr;
+            let a = pick(far, FRAC_PI_4 + a, a);
+            let a = pick(steep, FRAC_PI_2 - a, a);
+            let a = pick(x.to_bits() >> 31 != 0, PI - a, a);
+            *o = pick(y.to_bits() >> 31 != 0, -a, a);
         }
         if special != 0 {
             for ((&y, &x), o) in y.iter().zip(x).zip(&mut out) {
-                let (ix, iy) = (x.to_bits() & 0x7fff_ffff, y.to_bits() & 0x7fff_ffff);
-                if ix >= 0x7f80_0000 || iy >= 0x7f80_0000 || x.to_bits() == 0x3f80_0000 {
-                    *o = libm::atan2f(y, x);
+                if !(x.is_finite() && y.is_finite()) {
+                    *o = crate::math::atan2(y, x);
                 }
             }
         }
         out
     }
-
-    #[inline(always)]
-    fn libm_fabs(x: f32) -> f32 {
-        f32::from_bits(x.to_bits() & 0x7fff_ffff)
-    }
 }
 
-// libm expf.
-const LN2_HI: f32 = 6.9314575195e-01;
-const LN2_LO: f32 = 1.4286067653e-06;
-const INV_LN2: f32 = 1.4426950216e+00;
-const EXP_P1: f32 = 1.6666625440e-1;
-const EXP_P2: f32 = -2.7667332906e-3;
+// Cephes expf.
+const LOG2_E: f32 = core::f32::consts::LOG2_E;
+const LN2_1: f32 = 0.693_359_375;
+const LN2_2: f32 = -2.121_944_4e-4;
+const E1: f32 = 5.000_000_120_1e-1;
+const E2: f32 = 1.666_666_545_9e-1;
+const E3: f32 = 4.166_579_589_4e-2;
+const E4: f32 = 8.333_451_907_3e-3;
+const E5: f32 = 1.398_199_950_7e-3;
+const E6: f32 = 1.987_569_150_0e-4;
+/// |x| below which the polynomial exp is used (2ⁿ stays a normal number).
+const EXP_MAX: f32 = 87.0;
 
-/// eˣ per lane, libm's `expf`.
-///
-/// libm's three reductions (k from x/ln 2, k = ±1, k = 0 with hi = x, lo = 0) are one formula
-/// with k = 0 giving hi = x − 0·ln2_hi = x and lo = 0 exactly; 2ᵏ is one multiplication by a
-/// normal power of two, as libm's `scalbnf` for |k| ≤ 126.
+/// Whether the polynomial exp takes `x` (NaN fails the comparison too).
+#[inline(always)]
+fn exp_inside(x: f32) -> bool {
+    crate::math::abs(x) < EXP_MAX
+}
+
+/// eˣ per lane: n = round(x / ln 2), r = x − n·ln 2 (in two parts), a polynomial of r, and
+/// 2ⁿ (n ∈ [−126, 126]) as one multiplication by its bit pattern.
 #[inline(always)]
 pub fn exp<const L: usize>(x: &[f32; L]) -> [f32; L] {
     let mut out = [0.0f32; L];
     let mut special = 0u32;
     for (&x, o) in x.iter().zip(&mut out) {
-        let bits = x.to_bits();
-        let hx = bits & 0x7fff_ffff;
-        let neg = bits >> 31 != 0;
-        // |x| ≥ 87.34 or NaN: over- and underflow, the scalar function.
-        special |= u32::from(hx >= 0x42ae_ac50);
-        let kx = INV_LN2 * x + if neg { -0.5 } else { 0.5 };
-        // Within ±130 here (special lanes aside, whose k is not used): truncation towards 0 as
-        // libm's `as i32`.
-        let kx = if (kx > -130.0) & (kx < 130.0) {
-            kx
-        } else {
-            0.0
-        };
-        // SAFETY: kx is finite and within ±130, so it truncates to an i32 without overflow.
-        #[allow(unsafe_code)]
-        let k_far: i32 = unsafe { kx.to_int_unchecked() };
-        let k_one = if neg { -1 } else { 1 };
-        let k = if hx > 0x3f85_1592 {
-            k_far
-        } else if hx > 0x3eb1_7218 {
-            k_one
-        } else {
-            0
-        };
-        let kf = k as f32;
-        let hi = x - kf * LN2_HI;
-        let lo = kf * LN2_LO;
-        let xr = hi - lo;
-        let xx = xr * xr;
-        let c = xr - xx * (EXP_P1 + xx * EXP_P2);
-        let y = 1. + (xr * c / (2. - c) - lo + hi);
-        // 2^k, k ∈ [−126, 126] here; (k + 127) << 23 is its bit pattern.
-        let scale = f32::from_bits((k.wrapping_add(127) as u32) << 23);
-        let v = if k == 0 { y } else { y * scale };
-        // |x| ≤ 2⁻¹⁴: 1 + x.
-        *o = if hx <= 0x3900_0000 { 1. + x } else { v };
+        let inside = exp_inside(x);
+        special |= u32::from(!inside);
+        let x = pick(inside, x, 0.0);
+        let shifted = x * LOG2_E + ROUND;
+        let n = shifted - ROUND;
+        let r = (x - n * LN2_1) - n * LN2_2;
+        let z = r * r;
+        let p = (((((E6 * r + E5) * r + E4) * r + E3) * r + E2) * r + E1) * z + r + 1.0;
+        // n + 127 in the exponent field: the low bits of `shifted` hold n.
+        let biased = shifted
+            .to_bits()
+            .wrapping_sub(ROUND.to_bits())
+            .wrapping_add(127);
+        *o = p * f32::from_bits(biased << 23);
     }
     if special != 0 {
         for (&x, o) in x.iter().zip(&mut out) {
-            if x.to_bits() & 0x7fff_ffff >= 0x42ae_ac50 {
-                *o = libm::expf(x);
+            if !exp_inside(x) {
+                *o = crate::math::exp(x);
             }
         }
     }
     out
 }
 
-/// (sin x, cos x) per lane: [`crate::math::sin`] and [`crate::math::cos`] of each lane.
+/// (sin x, cos x) per lane.
 #[inline(always)]
 pub fn sin_cos<const L: usize>(x: &[f32; L]) -> ([f32; L], [f32; L]) {
     #[cfg(not(feature = "micromath"))]
     {
-        libm_lanes::sin_cos(x)
+        poly::sin_cos(x)
     }
     #[cfg(feature = "micromath")]
     {
@@ -299,38 +213,24 @@ pub fn sin_cos<const L: usize>(x: &[f32; L]) -> ([f32; L], [f32; L]) {
     }
 }
 
-/// sin x per lane: [`crate::math::sin`] of each lane.
+/// sin x per lane.
 #[inline(always)]
 pub fn sin<const L: usize>(x: &[f32; L]) -> [f32; L] {
-    #[cfg(not(feature = "micromath"))]
-    {
-        libm_lanes::sin_cos(x).0
-    }
-    #[cfg(feature = "micromath")]
-    {
-        x.map(super::sin)
-    }
+    sin_cos(x).0
 }
 
-/// cos x per lane: [`crate::math::cos`] of each lane.
+/// cos x per lane.
 #[inline(always)]
 pub fn cos<const L: usize>(x: &[f32; L]) -> [f32; L] {
-    #[cfg(not(feature = "micromath"))]
-    {
-        libm_lanes::sin_cos(x).1
-    }
-    #[cfg(feature = "micromath")]
-    {
-        x.map(super::cos)
-    }
+    sin_cos(x).1
 }
 
-/// atan2(y, x) per lane: [`crate::math::atan2`] of each lane.
+/// atan2(y, x) per lane.
 #[inline(always)]
 pub fn atan2<const L: usize>(y: &[f32; L], x: &[f32; L]) -> [f32; L] {
     #[cfg(not(feature = "micromath"))]
     {
-        libm_lanes::atan2(y, x)
+        poly::atan2(y, x)
     }
     #[cfg(feature = "micromath")]
     {
@@ -341,7 +241,6 @@ pub fn atan2<const L: usize>(y: &[f32; L], x: &[f32; L]) -> [f32; L] {
         out
     }
 }
-
 /// |x| per lane (clears the sign bit, as libm's `fabsf`).
 #[inline(always)]
 pub fn abs<const L: usize>(x: &[f32; L]) -> [f32; L] {
@@ -387,8 +286,8 @@ mod tests {
 
     const L: usize = 8;
 
-    /// Arguments: specials, every range boundary of the libm functions ± a few ulps, and a
-    /// deterministic spread of magnitudes over many binades with both signs.
+    /// Arguments: specials, the domain edges ± a few ulps, a deterministic spread of
+    /// magnitudes over many binades with both signs, and a dense sweep of [−20, 20].
     fn arguments() -> Vec<f32> {
         let mut v = std::vec![
             0.0,
@@ -404,48 +303,22 @@ mod tests {
             core::f32::consts::PI,
             core::f32::consts::FRAC_PI_2,
         ];
-        let bounds: [u32; 22] = [
-            0x3980_0000,
-            0x3f49_0fda,
-            0x4016_cbe3,
-            0x407b_53d1,
-            0x40af_eddf,
-            0x40e2_31d5,
-            0x4dc9_0fdb,
-            0x3ee0_0000,
-            0x3f30_0000,
-            0x3f98_0000,
-            0x401c_0000,
-            0x4c80_0000,
-            0x42ae_ac50,
-            0x42b1_7218,
-            0x42cf_f1b5,
-            0x3f85_1592,
-            0x3eb1_7218,
-            0x3900_0000,
-            0x3f80_0000,
-            0x0080_0000,
-            0x7f80_0000,
-            0x4b00_0000,
-        ];
-        for b in bounds {
+        for edge in [8192.0f32, 87.0, 0.414_213_56, 1.0] {
             for d in 0..8u32 {
-                for bits in [b.wrapping_add(d), b.wrapping_sub(d)] {
+                for bits in [edge.to_bits() + d, edge.to_bits() - d] {
                     v.push(f32::from_bits(bits));
                     v.push(-f32::from_bits(bits));
                 }
             }
         }
-        // A xorshift walk over bit patterns of |x| in [2⁻³⁰, 2³⁰] and a dense sweep of
-        // [−20, 20].
+        // A xorshift walk over bit patterns of |x| in [2⁻³⁰, 2³⁰].
         let mut s = 0x9e37_79b9_7f4a_7c15u64;
         for _ in 0..400_000 {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             let bits = 0x3080_0000 + (s as u32 % (0x4e80_0000 - 0x3080_0000));
-            let x = f32::from_bits(bits | ((s >> 40) as u32 & 1) << 31);
-            v.push(x);
+            v.push(f32::from_bits(bits | ((s >> 40) as u32 & 1) << 31));
         }
         for i in 0..600_000 {
             v.push(-20.0 + 40.0 * i as f32 / 600_000.0);
@@ -453,44 +326,107 @@ mod tests {
         v
     }
 
-    fn same(a: f32, b: f32) -> bool {
-        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    /// Distance in units in the last place of the correctly rounded `want` (f64 reference).
+    fn ulps(got: f32, want: f64) -> f64 {
+        let w = want as f32;
+        let ulp = f32::from_bits(w.abs().to_bits() + 1) - w.abs();
+        (f64::from(got) - want).abs() / f64::from(ulp.max(f32::from_bits(1)))
     }
 
+    /// The worst error of each function over [`arguments`], within the module doc's bounds;
+    /// arguments outside the polynomials' domains give the scalar function's bits.
     #[test]
-    fn lane_math_is_bit_identical_to_scalar() {
+    fn lane_math_is_within_its_bounds() {
         let xs = arguments();
-        let mut bad = 0usize;
+        // (worst ulps, argument) per function: sin, cos, atan2, exp.
+        let mut worst = [(0.0f64, 0.0f32, 0.0f32); 4];
+        let mut note = |f: usize, e: f64, x: f32, y: f32| {
+            if e > worst[f].0 || e.is_nan() {
+                worst[f] = (e, x, y);
+            }
+        };
+        let mut specials_wrong = 0;
         for (ci, chunk) in xs.chunks_exact(L).enumerate() {
             let x: [f32; L] = core::array::from_fn(|i| chunk[i]);
             // A second operand for atan2: the chunk rotated, and scaled by the chunk index.
             let y: [f32; L] =
                 core::array::from_fn(|i| chunk[(i + 3) % L] * [1.0, 1e-9, 1e9, 0.5, 3.0][ci % 5]);
             let (s, c) = sin_cos(&x);
-            let (e, a, r, q) = (exp(&x), atan2(&y, &x), atan2(&x, &y), sqrt(&x));
-            let (s1, c1, ab) = (sin(&x), cos(&x), abs(&x));
+            let (s1, c1) = (sin(&x), cos(&x));
+            let (e, a, r) = (exp(&x), atan2(&y, &x), atan2(&x, &y));
+            let (q, ab) = (sqrt(&x), abs(&x));
             for i in 0..L {
-                let checks = [
-                    (s[i], crate::math::sin(x[i]), "sin"),
-                    (s1[i], crate::math::sin(x[i]), "sin"),
-                    (c[i], crate::math::cos(x[i]), "cos"),
-                    (c1[i], crate::math::cos(x[i]), "cos"),
-                    (e[i], crate::math::exp(x[i]), "exp"),
-                    (a[i], crate::math::atan2(y[i], x[i]), "atan2"),
-                    (r[i], crate::math::atan2(x[i], y[i]), "atan2"),
-                    (q[i], crate::math::sqrt(x[i]), "sqrt"),
-                    (ab[i], crate::math::abs(x[i]), "abs"),
-                ];
-                for (got, want, f) in checks {
-                    if !same(got, want) {
-                        bad += 1;
-                        if bad < 20 {
-                            std::eprintln!("{f}({}, {}) = {got:e}, scalar {want:e}", x[i], y[i]);
-                        }
+                let (xi, yi) = (x[i], y[i]);
+                let (x64, y64) = (f64::from(xi), f64::from(yi));
+                assert_eq!(s[i].to_bits(), s1[i].to_bits());
+                assert_eq!(c[i].to_bits(), c1[i].to_bits());
+                assert!(same(q[i], crate::math::sqrt(xi)), "sqrt({xi})");
+                assert!(same(ab[i], crate::math::abs(xi)), "abs({xi})");
+                if xi.abs() <= 8192.0 {
+                    note(0, ulps(s[i], libm::sin(x64)), xi, 0.0);
+                    note(1, ulps(c[i], libm::cos(x64)), xi, 0.0);
+                } else {
+                    specials_wrong += usize::from(!same(s[i], crate::math::sin(xi)));
+                    specials_wrong += usize::from(!same(c[i], crate::math::cos(xi)));
+                }
+                if xi.abs() < 87.0 {
+                    note(3, ulps(e[i], libm::exp(x64)), xi, 0.0);
+                } else {
+                    specials_wrong += usize::from(!same(e[i], crate::math::exp(xi)));
+                }
+                for (got, (yy, xx), (y64, x64)) in
+                    [(a[i], (yi, xi), (y64, x64)), (r[i], (xi, yi), (x64, y64))]
+                {
+                    if xx.is_finite() && yy.is_finite() {
+                        let want = libm::atan2(y64, x64);
+                        let signs = got.is_sign_negative() == want.is_sign_negative();
+                        assert!(signs || want == 0.0, "atan2({yy}, {xx}) = {got}, {want}");
+                        note(2, ulps(got, want), yy, xx);
+                    } else {
+                        specials_wrong += usize::from(!same(got, crate::math::atan2(yy, xx)));
                     }
                 }
             }
         }
-        assert_eq!(bad, 0, "{bad} lane results differ from the scalar function");
+        std::eprintln!("worst (ulps, x, y): sin/cos/atan2/exp {worst:?}");
+        assert_eq!(specials_wrong, 0);
+        for (f, (bound, name)) in [(2.0, "sin"), (2.0, "cos"), (3.0, "atan2"), (1.0, "exp")]
+            .into_iter()
+            .enumerate()
+        {
+            assert!(
+                worst[f].0 <= bound,
+                "{name}: {:?} over {bound} ulps",
+                worst[f]
+            );
+        }
+    }
+
+    /// IEEE's atan2 on the axes and at the signed zeros.
+    #[test]
+    fn atan2_axes_and_signed_zeros() {
+        use core::f32::consts::{FRAC_PI_2, PI};
+        let cases: [(f32, f32, f32); 10] = [
+            (0.0, 0.0, 0.0),
+            (-0.0, 0.0, -0.0),
+            (0.0, -0.0, PI),
+            (-0.0, -0.0, -PI),
+            (0.0, -3.0, PI),
+            (-0.0, -3.0, -PI),
+            (2.0, 0.0, FRAC_PI_2),
+            (2.0, -0.0, FRAC_PI_2),
+            (-2.0, 0.0, -FRAC_PI_2),
+            (1.0, 1.0, core::f32::consts::FRAC_PI_4),
+        ];
+        let y = cases.map(|c| c.0);
+        let x = cases.map(|c| c.1);
+        let got = atan2(&y, &x);
+        for (g, (y, x, want)) in got.iter().zip(cases) {
+            assert_eq!(g.to_bits(), want.to_bits(), "atan2({y}, {x}) = {g}");
+        }
+    }
+
+    fn same(a: f32, b: f32) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
     }
 }
