@@ -37,6 +37,11 @@ pub struct TrainConfig {
     pub obstacles: String,
     /// Scenario pool (scenarios env only).
     pub pool: Option<PathBuf>,
+    /// Train on the first this many records of the pool only (scenarios env only; absent: all).
+    /// Record i of a pool is a pure function of (seed, i), so the first n records of a pool are
+    /// the pool of that seed and size n: the pool-size ablation from one file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pool_records: Option<u64>,
     /// The model's validation set.
     pub validation: PathBuf,
     /// Environment steps (control periods) to train.
@@ -73,6 +78,7 @@ impl TrainConfig {
             cr_dist: "mu1-s0.2".into(),
             obstacles: "1/2/4".into(),
             pool: None,
+            pool_records: None,
             validation: PathBuf::new(),
             steps: 0,
             seed: 0,

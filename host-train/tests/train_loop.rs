@@ -55,6 +55,7 @@ fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
         cr_dist: "uniform".into(),
         obstacles: "1/1/1".into(),
         pool: (env == EnvKind::Scenarios).then(|| pool.to_path_buf()),
+        pool_records: None,
         validation: val.to_path_buf(),
         steps,
         seed: 9,
@@ -269,8 +270,20 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
         validation: tmp.path().join("missing.val"),
         ..cfg.clone()
     };
+    let box_prefix = TrainConfig {
+        pool_records: Some(100),
+        ..cfg.clone()
+    };
+    let long_prefix = TrainConfig {
+        env: EnvKind::Scenarios,
+        pool: Some(pool.clone()),
+        pool_records: Some(50_001),
+        ..cfg.clone()
+    };
     for (bad, msg) in [
         (with_pool, "is for --env scenarios"),
+        (box_prefix, "--pool-records 100 is for --env scenarios"),
+        (long_prefix, "the first 50001 records of a pool of 50000"),
         (late_qat, "would never start"),
         (no_val, "missing.val"),
     ] {

@@ -68,6 +68,9 @@ struct TrainFlags {
     /// Scenario pool of the model (`veer-train pool build`); needed by --env scenarios.
     #[arg(long)]
     pool: Option<PathBuf>,
+    /// Train on the first N records of the pool only (the pool of its seed and size N).
+    #[arg(long, value_name = "N")]
+    pool_records: Option<u64>,
     /// Validation set of the model (`veer-train validation build`).
     #[arg(long)]
     validation: Option<PathBuf>,

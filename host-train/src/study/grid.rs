@@ -14,6 +14,9 @@ use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio};
 /// The keys a study sets through `[inputs]`, never through `[base]` or `[axes]`.
 const INPUT_KEYS: [&str; 2] = ["pool", "validation"];
 
+/// The run settings the random box does not use, dropped from its runs.
+const BOX_UNUSED: [&str; 3] = ["cr_dist", "obstacles", "pool_records"];
+
 /// The grid of study `file` (named in the messages) from its `[base]` and `[axes]`: the axes as
 /// dotted keys, in the order the runs vary over them, and one run per distinct configuration, in
 /// grid order (the last axis varies fastest).
@@ -164,8 +167,7 @@ fn make_run(
             cfg.model.name()
         )
     })?;
-    let unused =
-        |key: &str| cfg.env == EnvKind::Baseline && ["cr_dist", "obstacles"].contains(&key);
+    let unused = |key: &str| cfg.env == EnvKind::Baseline && BOX_UNUSED.contains(&key);
     let labels = picks
         .iter()
         .map(|(k, v)| match v {
@@ -190,6 +192,7 @@ fn make_run(
             cfg.cr_dist = defaults.cr_dist;
             cfg.obstacles = defaults.obstacles;
             cfg.pool = None;
+            cfg.pool_records = None;
         }
     }
     cfg.validation = input.validation.clone();
@@ -217,9 +220,11 @@ fn make_run(
     };
     let what = match cfg.env {
         EnvKind::Scenarios => format!(
-            "{}-{}",
+            "{}-{}{}",
             slug(&cfg.cr_dist),
-            slug(&cfg.obstacles.replace('/', "."))
+            slug(&cfg.obstacles.replace('/', ".")),
+            cfg.pool_records
+                .map_or(String::new(), |n| format!("-pool{n}"))
         ),
         EnvKind::Baseline => "baseline".into(),
     };

@@ -35,11 +35,12 @@
 //! ```
 //! An axis may be any key of the run configuration, `td3.*` included (`[axes.td3] tau = [...]`).
 //! Settings a run's environment does not use are dropped from it: a `baseline` run has no CR
-//! distribution, obstacle ratio or pool, so a grid over `env = ["scenarios", "baseline"]` and 7
+//! distribution, obstacle ratio, pool or `pool_records`, so a grid over `env = ["scenarios", "baseline"]` and 7
 //! CR distributions holds one baseline run per seed, not seven.
 //!
 //! # Run ids
-//! `<model>-<cr_dist>-<obstacles>-s<seed>-<hash>` (`<model>-baseline-s<seed>-<hash>`), where
+//! `<model>-<cr_dist>-<obstacles>[-pool<N>]-s<seed>-<hash>` (`<model>-baseline-s<seed>-<hash>`;
+//! `-pool<N>` for a run with `pool_records = N`, the first N records of its pool), where
 //! the hash is the CRC-32 of the run's whole configuration as written in the study file, step
 //! budget and `qat_from` aside (they may change on resume). The id depends on the run's own
 //! settings only: adding a seed, an axis value or an axis never renames a run; raising `steps`

@@ -49,7 +49,15 @@ impl<D: Dynamics + Clone> Env<D> {
                     .context("the scenarios environment needs --pool")?;
                 let cr = CrDistribution::parse(&cfg.cr_dist)?;
                 let ratio = ObstacleRatio::parse(&cfg.obstacles)?;
-                let source = PoolSampler::open(pool, cfg.model, cfg.profile, &cr, &ratio, seed)?;
+                let source = PoolSampler::open(
+                    pool,
+                    cfg.model,
+                    cfg.profile,
+                    (&cr, &ratio),
+                    cfg.pool_records,
+                    seed,
+                )
+                .with_context(|| format!("pool {}", pool.display()))?;
                 Env::Scenarios {
                     model,
                     source,

@@ -205,6 +205,9 @@ fn check(cfg: &TrainConfig) -> Result<()> {
             pool.display()
         );
     }
+    if let (EnvKind::Baseline, Some(n)) = (cfg.env, cfg.pool_records) {
+        bail!("--pool-records {n} is for --env scenarios: the baseline environment has no pool");
+    }
     Ok(())
 }
 

@@ -36,6 +36,14 @@ pub enum SamplerError {
     /// More records than the index holds.
     #[error("pool of {0} records is too large to index (at most 2^32 − 1)")]
     PoolTooLarge(u64),
+    /// A prefix longer than the pool.
+    #[error("the first {asked} records of a pool of {records} were asked for")]
+    PrefixTooLong {
+        /// Records asked for.
+        asked: u64,
+        /// Records the pool holds.
+        records: u64,
+    },
     /// Reading the pool failed.
     #[error(transparent)]
     Format(#[from] FormatError),
@@ -286,11 +294,24 @@ impl PoolIndex {
 
     /// Indexes every record of a pool file.
     pub fn build(file: &ScenarioFile) -> Result<Self, SamplerError> {
-        if file.len() >= u64::from(u32::MAX) {
-            return Err(SamplerError::PoolTooLarge(file.len()));
+        Self::build_first(file, file.len())
+    }
+
+    /// Indexes the first `records` records of a pool file. Record i of a pool is a pure
+    /// function of (seed, i), so these are the records of the pool of that seed and size: a
+    /// smaller pool without a second file (the pool-size ablation, `pool_records` of a run).
+    pub fn build_first(file: &ScenarioFile, records: u64) -> Result<Self, SamplerError> {
+        if records > file.len() {
+            return Err(SamplerError::PrefixTooLong {
+                asked: records,
+                records: file.len(),
+            });
+        }
+        if records >= u64::from(u32::MAX) {
+            return Err(SamplerError::PoolTooLarge(records));
         }
         let mut ix = PoolIndex::new(file.header().cells());
-        for (i, r) in file.records().enumerate() {
+        for (i, r) in file.records().take(records as usize).enumerate() {
             let r = r?;
             ix.push(i as u32, r.n_obst, r.hits);
         }

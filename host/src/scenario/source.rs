@@ -37,19 +37,20 @@ pub struct PoolSampler {
 }
 
 impl PoolSampler {
-    /// Opens `path`, a pool of `model` under `profile`, and builds the sampler of `cr` × `ratio`;
-    /// `seed` seeds the episodes' draws.
+    /// Opens `path`, a pool of `model` under `profile`, and builds the sampler of `cr` × `ratio`
+    /// over its first `records` records (all without); `seed` seeds the episodes' draws.
     pub fn open(
         path: &Path,
         model: ModelKind,
         profile: RiskProfile,
-        cr: &CrDistribution,
-        ratio: &ObstacleRatio,
+        (cr, ratio): (&CrDistribution, &ObstacleRatio),
+        records: Option<u64>,
         seed: u64,
     ) -> Result<Self, SamplerError> {
         let pool = ScenarioFile::open_expecting(path, None, Some(model), profile)
             .map_err(|e| e.in_file("pool", path))?;
-        let sampler = Sampler::new(PoolIndex::build(&pool)?, cr, ratio, seed)?;
+        let index = PoolIndex::build_first(&pool, records.unwrap_or(pool.len()))?;
+        let sampler = Sampler::new(index, cr, ratio, seed)?;
         Ok(PoolSampler {
             pool,
             sampler,
