@@ -294,7 +294,7 @@ fn run_writes_its_outputs() {
 #[test]
 fn run_picks_the_shipped_data_of_a_model_and_checks_profiles() {
     // --model robot / kvlcc2: the shipped actor on the shipped validation set of that model.
-    for (model, scenarios) in [("robot", 2000), ("kvlcc2", 600)] {
+    for (model, scenarios) in [("robot", 2000), ("kvlcc2", 2000)] {
         let out = veer_sim(&["run", "--model", model]);
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(

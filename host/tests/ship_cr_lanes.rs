@@ -4,7 +4,7 @@
 //! and the firmware run). The two are not bit-identical, so a roll-out that grazes the
 //! collision distance can end on the other side of it; the test holds them to the agreement
 //! the issue asks for: the CR equal on ≥ 99.9 % of generated scenarios and never more than one
-//! hit apart. The shipped `data/kvlcc2.val` keeps every stored CR (it was built by the lanes).
+//! hit apart. The shipped `data/kvlcc2.val` (built by the lanes) keeps every stored CR.
 //!
 //! The scalar path costs ≈ 20 ms of CPU per ship scenario (the lanes ≈ 2 ms), so the default
 //! test takes a sample of [`SAMPLE`] scenarios; the full check over 10⁴ scenarios on every
@@ -123,6 +123,6 @@ fn shipped_kvlcc2_validation_set_keeps_its_cr() {
         .zip(set.scenarios())
         .filter(|(r, s)| collision_risk(&ship, s, &grid).hits != u32::from(r.hits))
         .count();
-    assert_eq!(set.len(), 600);
+    assert_eq!(set.len(), 2000);
     assert_eq!(bad, 0, "{bad} of {} stored CRs differ", set.len());
 }

@@ -334,10 +334,13 @@ pub fn write(study: &Study) -> Result<Written> {
     }
 
     // The index.
+    // The study file relative to this report, so that the link holds wherever the tree is.
+    let file = pathdiff::diff_paths(&study.file, &dir).unwrap_or_else(|| study.file.clone());
     let mut md = format!(
-        "# Study {}\n\nStudy file `{}`; {} of {} runs finished.\n\n",
+        "# Study {}\n\nStudy file [`{}`]({}); {} of {} runs finished.\n\n",
         study.name,
-        study.file.display(),
+        file.display(),
+        file.display(),
         done.len(),
         study.runs.len()
     );
