@@ -471,21 +471,23 @@ fn a_killed_study_run_resumes_to_the_bits_of_an_unbroken_one() {
 fn the_shipped_study_files_hold_the_papers_grids() {
     let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies");
     // Main: 7 CR distributions × 3 ratios × 10 seeds, and one baseline run per seed. Bins: 5 × 10.
-    // Models: robot and ship, two CR distributions and the baseline, 10 seeds. Smoke: 2 × 2.
+    // Models: robot and ship, two CR distributions × three ratios and the baseline, 10 seeds.
+    // Smoke: 2 × 2.
     // The repro-* files: the same grids with 3 seeds, and the same run ids.
     for (file, runs) in [
         ("paper-main.toml", 7 * 3 * 10 + 10),
         ("paper-bins.toml", 5 * 10),
-        ("paper-models.toml", 2 * (2 + 1) * 10),
+        ("paper-models.toml", 2 * (2 * 3 + 1) * 10),
         ("smoke.toml", 4),
         ("repro-main.toml", 7 * 3 * 3 + 3),
         ("repro-bins.toml", 5 * 3),
-        ("repro-models.toml", 2 * (2 + 1) * 3),
+        ("repro-models.toml", 2 * (2 * 3 + 1) * 3),
+        ("repro-ship-pool.toml", 3),
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
         // The paper's claims (issue 15's list), checked by the report.
-        let claims = [("main", 8), ("bins", 2), ("models", 6)]
+        let claims = [("main", 8), ("bins", 2), ("models", 8), ("ship-pool", 1)]
             .iter()
             .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
             .map_or(0, |c| c.1);
@@ -497,7 +499,8 @@ fn the_shipped_study_files_hold_the_papers_grids() {
                 r.config.validation.display()
             );
         }
-        if let Some(paper) = file.strip_prefix("repro-") {
+        // The repro-* grids are their paper-* grids at 3 seeds (the ship-pool ablation has none).
+        if let Some(paper) = file.strip_prefix("repro-").filter(|f| *f != "ship-pool.toml") {
             let full = Study::load(&studies.join(format!("paper-{paper}")), None).unwrap();
             for r in &s.runs {
                 let same = full.run(&r.id).unwrap_or_else(|e| panic!("{file}: {e}"));
