@@ -500,7 +500,10 @@ fn the_shipped_study_files_hold_the_papers_grids() {
             );
         }
         // The repro-* grids are their paper-* grids at 3 seeds (the ship-pool ablation has none).
-        if let Some(paper) = file.strip_prefix("repro-").filter(|f| *f != "ship-pool.toml") {
+        if let Some(paper) = file
+            .strip_prefix("repro-")
+            .filter(|f| *f != "ship-pool.toml")
+        {
             let full = Study::load(&studies.join(format!("paper-{paper}")), None).unwrap();
             for r in &s.runs {
                 let same = full.run(&r.id).unwrap_or_else(|e| panic!("{file}: {e}"));
