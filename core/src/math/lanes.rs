@@ -14,7 +14,7 @@
 //! | function | domain of the polynomial | bound (measured worst) |
 //! |---|---|---|
 //! | sin, cos | \|x\| ≤ 8192 | 2 ulp (1.6 / 1.5) |
-//! | atan2 | every finite (y, x) | 3 ulp (2.9) |
+//! | atan2 | every finite (y, x) | 3 ulp (2.5) |
 //! | exp | \|x\| < 87 | 1 ulp (0.96) |
 //!
 //! Outside those domains (NaN, ±∞, \|x\| > 8192 for sin/cos, \|x\| ≥ 87 for exp, an infinite
@@ -113,8 +113,8 @@ mod poly {
     const A4: f32 = 8.053_744_495_38e-2;
 
     /// atan2(y, x) per lane: t = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1] (0 where both are 0),
-    /// atan t by one reduction and a polynomial (one division in all), then π/2 − · where |y| > |x|, π − · where x
-    /// has its sign bit set, − · where y has. Signed zeros come out as IEEE's atan2: ±0 or ±π
+    /// atan t by one reduction and a polynomial (one division in all), then π/2 − · where
+    /// |y| > |x|, π − · where x has its sign bit set, − · where y has. Signed zeros come out as IEEE's atan2: ±0 or ±π
     /// on the x axis, ±π/2 on the y axis.
     #[inline(always)]
     pub fn atan2<const L: usize>(y: &[f32; L], x: &[f32; L]) -> [f32; L] {

@@ -35,8 +35,9 @@
 //! ```
 //! An axis may be any key of the run configuration, `td3.*` included (`[axes.td3] tau = [...]`).
 //! Settings a run's environment does not use are dropped from it: a `baseline` run has no CR
-//! distribution, obstacle ratio, pool or `pool_records`, so a grid over `env = ["scenarios", "baseline"]` and 7
-//! CR distributions holds one baseline run per seed, not seven.
+//! distribution, obstacle ratio, pool or `pool_records`, so a grid over
+//! `env = ["scenarios", "baseline"]` and 7 CR distributions holds one baseline run per seed,
+//! not seven.
 //!
 //! # Run ids
 //! `<model>-<cr_dist>-<obstacles>[-pool<N>]-s<seed>-<hash>` (`<model>-baseline-s<seed>-<hash>`;
