@@ -1,8 +1,11 @@
 //! The statistics of the study report, its claims and the sampler's fit: the mean and sample
 //! variance, Student's 95 % interval for a mean ([`MeanCi`], [`student`]), Welch's for a
-//! difference of means ([`welch`]), and Pearson's χ² goodness of fit ([`chi_square`]). The
-//! distributions are statrs': the t quantile ([`t975`]) is its Student's t `inverse_cdf`, the χ²
-//! p-value ([`chi_square_sf`]) its χ² survival function.
+//! difference of means ([`welch`]), the least-squares slope with its interval ([`slope`]), the
+//! two-sided p-value of an interval's bound ([`Interval::p_two_sided`]), Holm's step-down
+//! adjustment of a family of p-values ([`holm`]), and Pearson's χ² goodness of fit
+//! ([`chi_square`]). The distributions are statrs': the t quantile ([`t975`]) is its Student's t
+//! `inverse_cdf`, the t p-value its `cdf`, the χ² p-value ([`chi_square_sf`]) its χ² survival
+//! function.
 
 use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
 
@@ -60,6 +63,33 @@ pub struct Interval {
     pub hi: f64,
     /// Degrees of freedom of the t quantile.
     pub df: f64,
+    /// Standard error of the estimate: `hi − estimate = t₀.₉₇₅,df · se`.
+    pub se: f64,
+}
+
+impl Interval {
+    /// `estimate ± t₀.₉₇₅,df · se`.
+    fn t(estimate: f64, se: f64, df: f64) -> Interval {
+        let half = if se == 0.0 { 0.0 } else { t975(df) * se };
+        Interval {
+            estimate,
+            lo: estimate - half,
+            hi: estimate + half,
+            df,
+            se,
+        }
+    }
+
+    /// The two-sided p-value of the t test of `estimate = bound`: P(|T_df| ≥ |t|) with
+    /// t = (estimate − bound)/se. The interval excludes `bound` exactly when this is below 0.05.
+    /// A zero standard error gives 0 (or 1 when the estimate is the bound).
+    pub fn p_two_sided(&self, bound: f64) -> f64 {
+        let t = (self.estimate - bound) / self.se;
+        if self.se == 0.0 {
+            return if self.estimate == bound { 1.0 } else { 0.0 };
+        }
+        StudentsT::new(0.0, 1.0, self.df).map_or(f64::NAN, |d| 2.0 * d.sf(t.abs()))
+    }
 }
 
 /// Welch's 95 % interval for mean(a) − mean(b) (unequal variances, Welch–Satterthwaite degrees
@@ -73,32 +103,65 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<Interval> {
     let se2 = sa + sb;
     let estimate = ma - mb;
     if se2 == 0.0 {
-        return Some(Interval {
-            estimate,
-            lo: estimate,
-            hi: estimate,
-            df: f64::INFINITY,
-        });
+        return Some(Interval::t(estimate, 0.0, f64::INFINITY));
     }
     let df = se2 * se2 / (sa * sa / (a.len() - 1) as f64 + sb * sb / (b.len() - 1) as f64);
-    let half = t975(df) * se2.sqrt();
-    Some(Interval {
-        estimate,
-        lo: estimate - half,
-        hi: estimate + half,
-        df,
-    })
+    Some(Interval::t(estimate, se2.sqrt(), df))
 }
 
 /// Student's 95 % interval for the mean of `a` (as [`MeanCi`]); `None` below two values.
 pub fn student(a: &[f64]) -> Option<Interval> {
     let m = MeanCi::of(a);
-    (m.n >= 2).then(|| Interval {
-        estimate: m.mean,
-        lo: m.mean - m.ci95,
-        hi: m.mean + m.ci95,
-        df: (m.n - 1) as f64,
+    (m.n >= 2).then(|| {
+        let (_, var) = mean_var(a);
+        Interval::t(m.mean, (var / m.n as f64).sqrt(), (m.n - 1) as f64)
     })
+}
+
+/// The least-squares slope of `y` on `x` with Student's 95 % interval (n − 2 degrees of
+/// freedom, se = √(s² / Sxx), s² the residual variance); `None` below three points or when
+/// every x is the same.
+pub fn slope(x: &[f64], y: &[f64]) -> Option<Interval> {
+    let n = x.len().min(y.len());
+    if n < 3 {
+        return None;
+    }
+    let (x, y) = (&x[..n], &y[..n]);
+    let (mx, my) = (mean_var(x).0, mean_var(y).0);
+    let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let b = sxy / sxx;
+    let sse: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, c)| (c - my - b * (a - mx)).powi(2))
+        .sum();
+    let df = (n - 2) as f64;
+    Some(Interval::t(b, (sse / df / sxx).sqrt(), df))
+}
+
+/// Holm's step-down adjustment (Holm 1979): with the m p-values sorted ascending, the i-th
+/// (from 0) becomes max over j ≤ i of min(1, (m − j) · p₍ⱼ₎), returned in the input's order.
+/// Rejecting where the adjusted value is below α keeps the family-wise error rate at α. A NaN
+/// p-value counts as 1.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let clean: Vec<f64> = p
+        .iter()
+        .map(|&v| if v.is_nan() { 1.0 } else { v })
+        .collect();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&i, &j| clean[i].total_cmp(&clean[j]));
+    let mut out = vec![0.0; m];
+    let mut running = 0.0f64;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * clean[i]).min(1.0));
+        out[i] = running;
+    }
+    out
 }
 
 /// The result of a chi-square test.
@@ -185,6 +248,50 @@ mod tests {
         let one = MeanCi::of(&[0.5, f64::NAN]);
         assert_eq!((one.n, one.mean), (1, 0.5));
         assert!(one.ci95.is_nan());
+    }
+
+    #[test]
+    fn p_values_match_r() {
+        // R: t.test(c(4, 5, 6), c(1, 2, 3)) gives t = 3.6742, df = 4, p-value = 0.02131.
+        let i = welch(&[4.0, 5.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
+        assert!((i.p_two_sided(0.0) - 0.021_31).abs() < 1e-5, "{i:?}");
+        // R: t.test(c(0.6, 0.7, 0.8), mu = 0.5) gives t = 3.4641, df = 2, p-value = 0.07418.
+        let i = student(&[0.6, 0.7, 0.8]).unwrap();
+        assert!((i.p_two_sided(0.5) - 0.074_18).abs() < 1e-5, "{i:?}");
+        // A zero spread: certain unless the estimate is the bound.
+        let flat = welch(&[1.0, 1.0], &[0.0, 0.0]).unwrap();
+        assert_eq!((flat.p_two_sided(0.0), flat.p_two_sided(1.0)), (0.0, 1.0));
+    }
+
+    #[test]
+    fn slope_matches_r_lm() {
+        // R: summary(lm(y ~ x)) for x = 1..5, y = 2, 4, 5, 4, 5: slope 0.6, std. error 0.2828,
+        // t = 2.121, Pr(>|t|) = 0.124 on 3 df.
+        let i = slope(&[1.0, 2.0, 3.0, 4.0, 5.0], &[2.0, 4.0, 5.0, 4.0, 5.0]).unwrap();
+        assert!((i.estimate - 0.6).abs() < 1e-12, "{i:?}");
+        assert!((i.se - 0.08f64.sqrt()).abs() < 1e-12, "{i:?}");
+        assert_eq!(i.df, 3.0);
+        assert!((i.p_two_sided(0.0) - 0.1240).abs() < 5e-4, "{i:?}");
+        assert!(
+            (i.hi - 0.6 - 3.182_446 * 0.08f64.sqrt()).abs() < 1e-5,
+            "{i:?}"
+        );
+        // Too few points, or no spread in x.
+        assert!(slope(&[1.0, 2.0], &[1.0, 2.0]).is_none());
+        assert!(slope(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_none());
+    }
+
+    #[test]
+    fn holm_matches_r_p_adjust() {
+        // R: p.adjust(c(0.01, 0.04, 0.03, 0.005), "holm") = 0.03 0.06 0.06 0.02.
+        let adj = holm(&[0.01, 0.04, 0.03, 0.005]);
+        for (a, e) in adj.iter().zip([0.03, 0.06, 0.06, 0.02]) {
+            assert!((a - e).abs() < 1e-12, "{adj:?}");
+        }
+        // Capped at 1; NaN counts as 1; one p-value is its own adjustment.
+        assert_eq!(holm(&[0.6, 0.7]), vec![1.0, 1.0]);
+        assert_eq!(holm(&[f64::NAN, 0.01]), vec![1.0, 0.02]);
+        assert_eq!(holm(&[0.03]), vec![0.03]);
     }
 
     #[test]

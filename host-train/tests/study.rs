@@ -242,8 +242,12 @@ fn report_gives_the_seeds_mean_and_interval() {
          [[claim]]\ntext = \"mu1 beats uniform\"\na = { cr_dist = \"mu1-s0.2\" }\n\
          b = { cr_dist = \"uniform\" }\n\
          [[claim]]\ntext = \"uniform above 0.4\"\na = { cr_dist = \"uniform\" }\nabove = 0.4\n\
+         secondary = true\n\
          [[claim]]\ntext = \"uniform above 0.5\"\na = { cr_dist = \"uniform\" }\nabove = 0.5\n\
-         [[claim]]\ntext = \"uniform above 0.95\"\na = { cr_dist = \"uniform\" }\nabove = 0.95\n",
+         secondary = true\n\
+         [[claim]]\ntext = \"uniform above 0.95\"\na = { cr_dist = \"uniform\" }\nabove = 0.95\n\
+         secondary = true\n\
+         [[claim]]\ntext = \"success grows with CR\"\na = {}\ntrend = \"cr_dist\"\n",
     )
     .unwrap();
     let study = Study::load(&file, None).unwrap();
@@ -285,33 +289,64 @@ fn report_gives_the_seeds_mean_and_interval() {
     assert!((mean - 0.7).abs() < 1e-12 && (hi - lo - 2.0 * u.success.ci95).abs() < 1e-12);
 
     // The claims. mu1 − uniform: 0.2, Welch's se² = 0.01/3 + 0 and df = 2, so 0.2 ± 4.303·√(0.01/3)
-    // = [−0.048, +0.448]: spans 0. Uniform's mean 0.7 ± 0.248: above 0.4, not above 0.95, and
-    // 0.5 inside the interval.
+    // = [−0.048, +0.448]: spans 0. Uniform's mean 0.7 ± 0.248 (secondary readings, unadjusted):
+    // above 0.4, not above 0.95, and 0.5 inside the interval. The trend over two distributions
+    // is the difference of their means over that of their mean CRs.
     let claims = std::fs::read_to_string(study.dir.join("report/claims.csv")).unwrap();
     let rows: Vec<Vec<&str>> = claims
         .lines()
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    let verdicts: Vec<&str> = rows.iter().map(|r| r[11]).collect();
-    let against: Vec<&str> = rows.iter().map(|r| r[2]).collect();
-    assert_eq!(against, ["group", "above 0.4", "above 0.5", "above 0.95"]);
+    let verdicts: Vec<&str> = rows.iter().map(|r| r[15]).collect();
+    let against: Vec<&str> = rows.iter().map(|r| r[3]).collect();
+    assert_eq!(
+        against,
+        [
+            "group",
+            "above 0.4",
+            "above 0.5",
+            "above 0.95",
+            "trend cr_dist"
+        ]
+    );
     assert_eq!(
         verdicts,
         [
             "inconclusive",
             "reproduced",
             "inconclusive",
-            "not reproduced"
+            "not reproduced",
+            "inconclusive"
         ],
         "{claims}"
     );
+    let secondary: Vec<&str> = rows.iter().map(|r| r[1]).collect();
+    assert_eq!(secondary, ["false", "true", "true", "true", "false"]);
     let num = |s: &str| s.parse::<f64>().unwrap();
     let half = 4.302_653 * (0.01f64 / 3.0).sqrt();
-    assert!((num(rows[0][8]) - (0.2 - half)).abs() < 1e-5, "{claims}");
-    assert!((num(rows[0][9]) - (0.2 + half)).abs() < 1e-5, "{claims}");
-    assert!((num(rows[0][10]) - 2.0).abs() < 1e-9, "{claims}");
-    assert_eq!((rows[0][3], rows[0][5]), ("2", "3"));
+    assert!((num(rows[0][9]) - (0.2 - half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][10]) - (0.2 + half)).abs() < 1e-5, "{claims}");
+    assert!((num(rows[0][11]) - 2.0).abs() < 1e-9, "{claims}");
+    assert_eq!((rows[0][4], rows[0][6]), ("2", "3"));
+    // R: t.test(c(0.9, 0.9), c(0.6, 0.7, 0.8)) gives t = 3.4641, df = 2, p-value = 0.07418.
+    assert!((num(rows[0][12]) - 0.074_18).abs() < 1e-5, "{claims}");
+    let m = veer_train::study::claims::mean_cr("mu1-s0.2").unwrap();
+    assert!((num(rows[4][8]) - 0.2 / (m - 0.5)).abs() < 2e-6, "{claims}");
+    // Holm over the two primary claims: the smaller p doubled, the larger no lower than that;
+    // the secondary ones are not adjusted.
+    let (p0, p4) = (num(rows[0][12]), num(rows[4][12]));
+    let first = 2.0 * p0.min(p4);
+    for (row, p) in [(0, p0), (4, p4)] {
+        let expected = if p == p0.min(p4) { first } else { first.max(p) };
+        assert!((num(rows[row][13]) - expected).abs() < 4e-6, "{claims}");
+    }
+    assert!(rows[1][13].is_empty(), "{claims}");
+    // Outside a git checkout the report says it cannot tell when a claim was fixed.
+    assert!(
+        rows.iter().all(|r| r[14] == "unknown (no git history)"),
+        "{claims}"
+    );
     assert!(index.contains("| mu1 beats uniform |"), "{index}");
 
     // A claim naming a value the grid lacks is refused when the file loads.
@@ -323,6 +358,81 @@ fn report_gives_the_seeds_mean_and_interval() {
     .unwrap();
     let err = format!("{:#}", Study::load(&file, None).unwrap_err());
     assert!(err.contains("has no value \"mu2\""), "{err}");
+}
+
+/// `git -C dir ARGS` with a throwaway identity, asserting success; its output.
+fn git(dir: &Path, args: &[&str]) -> String {
+    let out = std::process::Command::new("git")
+        .arg("-C")
+        .arg(dir)
+        .args([
+            "-c",
+            "user.name=t",
+            "-c",
+            "user.email=t@t",
+            "-c",
+            "commit.gpgsign=false",
+        ])
+        .args(args)
+        .output()
+        .expect("git runs");
+    assert!(out.status.success(), "git {args:?}: {out:?}");
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn the_report_says_from_git_whether_a_claim_came_before_its_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    git(root, &["init", "-q"]);
+    let file = root.join("s.toml");
+    let grid = "name = \"git\"\n[base]\nmodel = \"point-mass\"\nsteps = 100\nvalidate_every = 50\n\
+                [axes]\ncr_dist = [\"uniform\", \"mu1-s0.2\"]\nseed = \"1..=2\"\n\
+                [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n";
+    let early = "[[claim]]\ntext = \"mu1 beats uniform\"\na = { cr_dist = \"mu1-s0.2\" }\n\
+                 b = { cr_dist = \"uniform\" }\n";
+    std::fs::write(&file, format!("{grid}{early}")).unwrap();
+    git(root, &["add", "."]);
+    git(root, &["commit", "-qm", "the claim"]);
+    let c1 = git(root, &["rev-parse", "--short=7", "HEAD"])
+        .trim()
+        .to_string();
+    let study = Study::load(&file, None).unwrap();
+    for (run, s) in study.runs.iter().zip([0.6, 0.7, 0.9, 0.95]) {
+        finish(&study, run, s);
+    }
+    git(root, &["add", "."]);
+    git(root, &["commit", "-qm", "the runs"]);
+    // A claim added once the results are in, then the first one reworded (its groups kept).
+    let late =
+        "[[claim]]\ntext = \"uniform above 0.5\"\na = { cr_dist = \"uniform\" }\nabove = 0.5\n";
+    let reworded = early.replace("mu1 beats uniform", "mu1-s0.2 beats uniform");
+    std::fs::write(&file, format!("{grid}{reworded}{late}")).unwrap();
+    git(root, &["commit", "-qam", "a late claim, a rewording"]);
+    let c3 = git(root, &["rev-parse", "--short=7", "HEAD"])
+        .trim()
+        .to_string();
+    // And one not committed at all.
+    let loose =
+        "[[claim]]\ntext = \"uniform above 0.1\"\na = { cr_dist = \"uniform\" }\nabove = 0.1\n";
+    std::fs::write(&file, format!("{grid}{reworded}{late}{loose}")).unwrap();
+    let study = Study::load(&file, None).unwrap();
+    report::write(&study).unwrap();
+    let claims = std::fs::read_to_string(study.dir.join("report/claims.csv")).unwrap();
+    let fixed: Vec<&str> = claims
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(14).unwrap())
+        .collect();
+    assert_eq!(
+        fixed,
+        [
+            format!("before its runs ({c1})"),
+            format!("after 2 of 2 runs ({c3})"),
+            "not committed".to_string()
+        ],
+        "{claims}"
+    );
 }
 
 #[test]
@@ -483,14 +593,21 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         ("repro-bins.toml", 5 * 3),
         ("repro-models.toml", 2 * (2 * 3 + 1) * 3),
         ("repro-ship-pool.toml", 3),
+        ("repro-main-5m.toml", 4 * 5 + 5),
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
         // The paper's claims (issue 15's list), checked by the report.
-        let claims = [("main", 8), ("bins", 2), ("models", 8), ("ship-pool", 1)]
-            .iter()
-            .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
-            .map_or(0, |c| c.1);
+        let claims = [
+            ("main", 8),
+            ("bins", 2),
+            ("models", 8),
+            ("ship-pool", 1),
+            ("main-5m", 6),
+        ]
+        .iter()
+        .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
+        .map_or(0, |c| c.1);
         assert_eq!(s.claims.len(), claims, "{file}");
         for r in &s.runs {
             assert!(
@@ -499,10 +616,12 @@ fn the_shipped_study_files_hold_the_papers_grids() {
                 r.config.validation.display()
             );
         }
-        // The repro-* grids are their paper-* grids at 3 seeds (the ship-pool ablation has none).
+        // The repro-* grids are parts of their paper-* grids (the same run ids; repro-main-5m is
+        // part of paper-main; the ship-pool ablation has no paper grid).
         if let Some(paper) = file
             .strip_prefix("repro-")
             .filter(|f| *f != "ship-pool.toml")
+            .map(|f| f.replace("-5m", ""))
         {
             let full = Study::load(&studies.join(format!("paper-{paper}")), None).unwrap();
             for r in &s.runs {

@@ -1,14 +1,18 @@
 //! A study's `[[claim]]`s: statements of the paper checked against the study's finished runs,
-//! each with a 95 % confidence interval and a plain verdict (`report/claims.{md,csv}`).
+//! each with a 95 % confidence interval, a p-value and a plain verdict
+//! (`report/claims.{md,csv}`).
 //!
 //! ```toml
 //! [[claim]]
 //! text = "CR-based training beats the random-box baseline"
-//! paper = "baseline ≈ 0.70–0.75, CR agents up to ≈ 0.93"  # what the paper reports (free text)
+//! paper = "“… leads to a significantly weaker performance” (abstract)" # the paper's sentence
 //! metric = "success"        # success | n1 | n2 | n3 | noise:<kind>:<σ>, of the final actor
 //! a = { env = "scenarios" } # the runs whose axis labels match: a value or a list of values
 //! b = { env = "baseline" }  # the claim: mean(a) > mean(b) ...
-//! # above = 0.5             # ... or, instead of b: mean(a) > 0.5
+//! # above = 0.5             # ... or mean(a) > 0.5, or below = 0.05: mean(a) < 0.05,
+//! # trend = "cr_dist"       # ... or the slope of the metric on the mean CR of cr_dist > 0
+//! # drop = "success"        # each run's value is drop's metric minus `metric` (paired)
+//! # secondary = true        # reported, labelled secondary, never part of the verdicts' family
 //! ```
 //! A group may take its runs from another study: `a = { study = "repro-main.toml", obstacles =
 //! "1/1/1" }` (the path relative to this study file). An empty group (`b = {}`) is every finished
@@ -16,18 +20,35 @@
 //!
 //! The unit is the run: one final score per seed and configuration. Against `b`, the interval is
 //! Welch's for the difference of means (unequal variances, Welch–Satterthwaite degrees of
-//! freedom; [`welch`]); against `above`, Student's for the mean of `a` ([`student`]). The
-//! verdict: **reproduced** when the whole interval is on the claim's side, **not reproduced**
-//! when it is wholly on the other side, **inconclusive** when it spans the bound or a group has
-//! fewer than two runs.
+//! freedom; [`welch`]); against `above` or `below`, Student's for the mean of `a`
+//! ([`student`]); for a `trend`, the least-squares slope of the runs' metric on the mean CR of
+//! their distribution (Σ w_k · k/121 / Σ w_k over the levels of the 11 × 11 grid; [`slope`]).
+//!
+//! The verdicts: each claim's two-sided p-value of the t test against its bound is adjusted by
+//! Holm's procedure over the study's **primary** claims (those not `secondary`), so that the
+//! chance of any false verdict in the family stays at 5 %. A primary claim is **reproduced**
+//! when its adjusted p is below 0.05 and the estimate is on the claim's side, **not reproduced**
+//! when it is below 0.05 on the other side, **inconclusive** otherwise (or when a group has
+//! fewer than two runs, a trend fewer than three). With one primary claim this is the rule
+//! "the whole 95 % interval is on one side". A secondary claim gets the same reading from its
+//! own, unadjusted p, and the report shows it apart, as a reading that decides nothing.
+//!
+//! Where the study file is in a git checkout the report also says when each claim was fixed
+//! ([`provenance`]): the commit that last changed one of the lines that decide it (every line
+//! of its block but `text`, `paper` and comments) against the commits that first added its
+//! runs' `done.json`.
 
 use super::table::{csv_field, csv_number, mean_ci_text, put};
 use super::{read_outcome, NoiseKind, Outcome, RunStatus, Study};
-use crate::stats::{student, welch, Interval, MeanCi};
+use crate::stats::{holm, slope, student, welch, Interval, MeanCi};
 use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use veer_core::risk::Grid;
+use veer_host::scenario::sampler::CrDistribution;
+
+pub mod provenance;
 
 /// A `[[claim]]` as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -41,6 +62,11 @@ pub(super) struct ClaimFile {
     a: toml::Table,
     b: Option<toml::Table>,
     above: Option<f64>,
+    below: Option<f64>,
+    trend: Option<String>,
+    drop: Option<String>,
+    #[serde(default)]
+    secondary: bool,
 }
 
 fn success() -> String {
@@ -52,14 +78,18 @@ fn success() -> String {
 pub struct Claim {
     /// The statement.
     pub text: String,
-    /// What the paper reports for it.
+    /// What the paper says for it.
     pub paper: String,
     /// The final actor's score compared.
     pub metric: Metric,
+    /// With `drop`: each run's value is this metric minus `metric`.
+    pub drop: Option<Metric>,
     /// The runs the statement is about.
     pub a: Group,
     /// What they must beat.
     pub against: Against,
+    /// Reported apart; not in the family of the verdicts.
+    pub secondary: bool,
 }
 
 /// A final score of a run.
@@ -90,20 +120,35 @@ pub struct Group {
 /// What a claim's group must beat.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Against {
-    /// Another group's mean.
+    /// Another group's mean: mean(a) − mean(b) > 0.
     Group(Group),
-    /// A fixed level.
+    /// A fixed level: mean(a) > level.
     Above(f64),
+    /// A fixed level: mean(a) < level.
+    Below(f64),
+    /// The slope of the metric on the mean CR of each run's `cr_dist` is positive.
+    Trend,
+}
+
+impl Against {
+    /// The bound the estimate is tested against, and whether the claim is "estimate below it".
+    fn bound(&self) -> (f64, bool) {
+        match *self {
+            Against::Group(_) | Against::Trend => (0.0, false),
+            Against::Above(x) => (x, false),
+            Against::Below(x) => (x, true),
+        }
+    }
 }
 
 /// The verdict on a claim.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {
-    /// The 95 % interval lies wholly on the claim's side.
+    /// Significant (Holm-adjusted for a primary claim), on the claim's side.
     Reproduced,
-    /// It lies wholly on the other side.
+    /// Significant on the other side.
     NotReproduced,
-    /// It spans the bound, or a group has fewer than two runs.
+    /// Not significant, or too few runs.
     Inconclusive,
 }
 
@@ -117,13 +162,38 @@ impl Verdict {
         }
     }
 
-    fn of(lo: f64, hi: f64, bound: f64) -> Verdict {
-        if lo > bound {
-            Verdict::Reproduced
-        } else if hi < bound {
-            Verdict::NotReproduced
-        } else {
+    /// From a (possibly adjusted) two-sided p-value and the side of the estimate.
+    fn of(p: f64, estimate: f64, bound: f64, below: bool) -> Verdict {
+        if p.is_nan() || p >= 0.05 {
             Verdict::Inconclusive
+        } else if (estimate < bound) == below {
+            Verdict::Reproduced
+        } else {
+            Verdict::NotReproduced
+        }
+    }
+}
+
+/// A metric as the study file writes it.
+fn parse_metric(m: &str) -> std::result::Result<Metric, String> {
+    match m {
+        "success" => Ok(Metric::Success),
+        "n1" | "n2" | "n3" => Ok(Metric::SuccessN(usize::from(m.as_bytes()[1] - b'1'))),
+        m => {
+            let parts: Vec<&str> = m.split(':').collect();
+            let ["noise", kind, value] = parts.as_slice() else {
+                return Err(format!(
+                    "metric {m:?} is not success, n1, n2, n3 or noise:<kind>:<σ>"
+                ));
+            };
+            let kind = *NoiseKind::ALL
+                .iter()
+                .find(|k| k.name() == *kind)
+                .ok_or_else(|| format!("no noise model {kind:?}"))?;
+            let value: f32 = value
+                .parse()
+                .map_err(|_| format!("σ {value:?} is not a number"))?;
+            Ok(Metric::Noise { kind, value })
         }
     }
 }
@@ -134,81 +204,106 @@ pub(super) fn parse(c: &ClaimFile, index: usize, this: &Study) -> Result<Claim> 
     let file = &this.file;
     let here = file.parent().unwrap_or(Path::new("/"));
     let what = || format!("{}: [[claim]] {} ({:?})", file.display(), index + 1, c.text);
-    let metric = match c.metric.as_str() {
-        "success" => Metric::Success,
-        "n1" | "n2" | "n3" => Metric::SuccessN(usize::from(c.metric.as_bytes()[1] - b'1')),
-        m => {
-            let parts: Vec<&str> = m.split(':').collect();
-            let (kind, value) = match parts.as_slice() {
-                ["noise", kind, value] => (*kind, *value),
-                _ => bail!(
-                    "{}: metric {m:?} is not success, n1, n2, n3 or noise:<kind>:<σ>",
-                    what()
-                ),
-            };
-            let kind = *NoiseKind::ALL
-                .iter()
-                .find(|k| k.name() == kind)
-                .with_context(|| format!("{}: no noise model {kind:?}", what()))?;
-            let value: f32 = value
-                .parse()
-                .with_context(|| format!("{}: σ {value:?} is not a number", what()))?;
-            Metric::Noise { kind, value }
-        }
-    };
-    let group = |t: &toml::Table, side: &str| -> Result<Group> {
-        let mut study = None;
-        let mut filter = Vec::new();
-        for (key, v) in t {
-            if key == "study" {
-                let p = v
-                    .as_str()
-                    .with_context(|| format!("{}: {side}.study must be a path", what()))?;
-                let p = super::clean(&here.join(p));
-                ensure!(
-                    p.is_file(),
-                    "{}: {side}.study {} is not a file",
-                    what(),
-                    p.display()
-                );
-                study = Some(p);
-                continue;
+    let metric = parse_metric(&c.metric).map_err(|e| anyhow::anyhow!("{}: {e}", what()))?;
+    let drop = c
+        .drop
+        .as_deref()
+        .map(parse_metric)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("{}: drop: {e}", what()))?;
+    let group =
+        |t: &toml::Table, side: &str| -> Result<Group> {
+            let mut study = None;
+            let mut filter = Vec::new();
+            for (key, v) in t {
+                if key == "study" {
+                    let p = v
+                        .as_str()
+                        .with_context(|| format!("{}: {side}.study must be a path", what()))?;
+                    let p = super::clean(&here.join(p));
+                    ensure!(
+                        p.is_file(),
+                        "{}: {side}.study {} is not a file",
+                        what(),
+                        p.display()
+                    );
+                    study = Some(p);
+                    continue;
+                }
+                let values: Vec<String> = match v {
+                    toml::Value::Array(a) => a.iter().map(label).collect(),
+                    v => vec![label(v)],
+                };
+                filter.push((key.clone(), values));
             }
-            let values: Vec<String> = match v {
-                toml::Value::Array(a) => a.iter().map(label).collect(),
-                v => vec![label(v)],
-            };
-            filter.push((key.clone(), values));
-        }
-        if study.is_none() {
-            // This study's runs: an axis or value the grid lacks is a typo.
-            this.select(&filter)
-                .with_context(|| format!("{}: {side}", what()))?;
-            if let Metric::Noise { kind, value } = metric {
-                ensure!(
-                    this.noise
-                        .iter()
-                        .any(|n| n.kind == kind && n.values.iter().any(|&v| same_sigma(v, value))),
-                    "{}: the study has no [[eval]] of {} noise at {value}",
-                    what(),
-                    kind.name()
-                );
+            if study.is_none() {
+                // This study's runs: an axis or value the grid lacks is a typo.
+                let runs = this
+                    .select(&filter)
+                    .with_context(|| format!("{}: {side}", what()))?;
+                for m in std::iter::once(metric).chain(drop) {
+                    if let Metric::Noise { kind, value } = m {
+                        ensure!(
+                            this.noise.iter().any(|n| n.kind == kind
+                                && n.values.iter().any(|&v| same_sigma(v, value))),
+                            "{}: the study has no [[eval]] of {} noise at {value}",
+                            what(),
+                            kind.name()
+                        );
+                    }
+                }
+                if c.trend.is_some() {
+                    if let Some(r) = runs.iter().find(|r| mean_cr(&r.config.cr_dist).is_none()) {
+                        bail!(
+                            "{}: a trend needs runs with a CR distribution; {} has none ({})",
+                            what(),
+                            r.id,
+                            r.config.cr_dist
+                        );
+                    }
+                }
             }
-        }
-        Ok(Group { study, filter })
-    };
+            Ok(Group { study, filter })
+        };
     let a = group(&c.a, "a")?;
-    let against = match (&c.b, c.above) {
-        (Some(b), None) => Against::Group(group(b, "b")?),
-        (None, Some(x)) if x.is_finite() => Against::Above(x),
-        _ => bail!("{}: give either b (a group) or above (a number)", what()),
+    let against = match (&c.b, c.above, c.below, c.trend.as_deref()) {
+        (Some(b), None, None, None) => Against::Group(group(b, "b")?),
+        (None, Some(x), None, None) if x.is_finite() => Against::Above(x),
+        (None, None, Some(x), None) if x.is_finite() => Against::Below(x),
+        (None, None, None, Some("cr_dist")) => Against::Trend,
+        (None, None, None, Some(axis)) => bail!(
+            "{}: trend = {axis:?}: only a trend over \"cr_dist\" (on its mean CR) is defined",
+            what()
+        ),
+        _ => bail!(
+            "{}: give one of b (a group), above or below (a finite number), trend = \"cr_dist\"",
+            what()
+        ),
     };
     Ok(Claim {
         text: c.text.clone(),
         paper: c.paper.clone(),
         metric,
+        drop,
         a,
         against,
+        secondary: c.secondary,
+    })
+}
+
+/// The mean CR of a named or custom distribution on the paper's 11 × 11 grid: Σ w_k · k/121 /
+/// Σ w_k over the levels k = 1..120 (`None` for a spec that is not a distribution, e.g. the
+/// baseline's `-`).
+pub fn mean_cr(spec: &str) -> Option<f64> {
+    let cells = Grid::default().cells();
+    let w = CrDistribution::parse(spec).ok()?.weights(cells).ok()?;
+    let total: f64 = w.iter().sum();
+    (total > 0.0).then(|| {
+        w.iter()
+            .enumerate()
+            .map(|(k, wk)| wk * k as f64 / f64::from(cells))
+            .sum::<f64>()
+            / total
     })
 }
 
@@ -248,23 +343,49 @@ impl Metric {
     }
 }
 
-/// A claim's groups' scores and the verdict.
+impl Claim {
+    /// The value a run contributes: the metric, or with `drop` the paired difference.
+    fn value(&self, o: &Outcome) -> Option<f64> {
+        let m = self.metric.of(o)?;
+        match &self.drop {
+            Some(from) => Some(from.of(o)? - m),
+            None => Some(m),
+        }
+    }
+
+    /// What a run's value is, in words: `success` or `success − noise:multiplicative:0.15`.
+    pub fn value_name(&self) -> String {
+        match &self.drop {
+            Some(from) => format!("{} − {}", from.name(), self.metric.name()),
+            None => self.metric.name(),
+        }
+    }
+}
+
+/// A claim's groups' values and the verdict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checked {
     /// The claim.
     pub claim: Claim,
-    /// The metric of each finished run of `a`.
+    /// The value of each finished run of `a`.
     pub a: Vec<f64>,
-    /// Of `b` (empty against a level).
+    /// For a trend, the mean CR of each run of `a`'s distribution (same order).
+    pub x: Vec<f64>,
+    /// Of `b` (empty against a level or for a trend).
     pub b: Vec<f64>,
-    /// The interval: of mean(a) − mean(b), or of mean(a).
+    /// The interval: of mean(a) − mean(b), of mean(a), or of the slope.
     pub interval: Option<Interval>,
-    /// The verdict.
+    /// The two-sided p-value against the claim's bound (NaN without an interval).
+    pub p: f64,
+    /// Holm-adjusted over the primary claims (`None` for a secondary claim).
+    pub p_holm: Option<f64>,
+    /// The verdict (a reading only, for a secondary claim).
     pub verdict: Verdict,
 }
 
-/// The metric of every finished run of `g` (`this` unless it names another study).
-fn scores(this: &Study, g: &Group, metric: &Metric) -> Result<Vec<f64>> {
+/// (value, mean CR of its distribution) of every finished run of `g` (`this` unless it names
+/// another study).
+fn scores(this: &Study, g: &Group, claim: &Claim) -> Result<Vec<(f64, Option<f64>)>> {
     let other;
     let study = match &g.study {
         Some(p) => {
@@ -277,37 +398,68 @@ fn scores(this: &Study, g: &Group, metric: &Metric) -> Result<Vec<f64>> {
         .select(&g.filter)?
         .into_iter()
         .filter(|r| study.state(r) == RunStatus::Done)
-        .filter_map(|r| read_outcome(&study.run_dir(r)))
-        .filter_map(|o| metric.of(&o))
+        .filter_map(|r| {
+            let o = read_outcome(&study.run_dir(r))?;
+            Some((claim.value(&o)?, mean_cr(&r.config.cr_dist)))
+        })
         .collect())
 }
 
 /// Checks every claim of `study` on its finished runs.
 pub fn check(study: &Study) -> Result<Vec<Checked>> {
-    study
+    let mut checked = study
         .claims
         .iter()
         .map(|c| {
-            let a = scores(study, &c.a, &c.metric)?;
-            let (b, interval, bound) = match &c.against {
+            let a_runs = scores(study, &c.a, c)?;
+            let a: Vec<f64> = a_runs.iter().map(|v| v.0).collect();
+            let (mut x, mut b) = (Vec::new(), Vec::new());
+            let interval = match &c.against {
                 Against::Group(g) => {
-                    let b = scores(study, g, &c.metric)?;
-                    let i = welch(&a, &b);
-                    (b, i, 0.0)
+                    b = scores(study, g, c)?.into_iter().map(|v| v.0).collect();
+                    welch(&a, &b)
                 }
-                Against::Above(x) => (Vec::new(), student(&a), *x),
+                Against::Above(_) | Against::Below(_) => student(&a),
+                Against::Trend => {
+                    // Another study's runs without a distribution would have been refused on
+                    // this study's grid; here they are left out.
+                    let (xs, ys): (Vec<f64>, Vec<f64>) = a_runs
+                        .iter()
+                        .filter_map(|&(v, m)| m.map(|m| (m, v)))
+                        .unzip();
+                    x = xs;
+                    slope(&x, &ys)
+                }
             };
-            let verdict =
-                interval.map_or(Verdict::Inconclusive, |i| Verdict::of(i.lo, i.hi, bound));
+            let (bound, _) = c.against.bound();
+            let p = interval.map_or(f64::NAN, |i| i.p_two_sided(bound));
             Ok(Checked {
                 claim: c.clone(),
                 a,
+                x,
                 b,
                 interval,
-                verdict,
+                p,
+                p_holm: None,
+                verdict: Verdict::Inconclusive,
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    let primary: Vec<usize> = (0..checked.len())
+        .filter(|&i| !checked[i].claim.secondary)
+        .collect();
+    let adjusted = holm(&primary.iter().map(|&i| checked[i].p).collect::<Vec<_>>());
+    for (&i, q) in primary.iter().zip(adjusted) {
+        checked[i].p_holm = Some(q);
+    }
+    for c in &mut checked {
+        let (bound, below) = c.claim.against.bound();
+        let p = c.p_holm.unwrap_or(c.p);
+        c.verdict = c.interval.map_or(Verdict::Inconclusive, |i| {
+            Verdict::of(p, i.estimate, bound, below)
+        });
+    }
+    Ok(checked)
 }
 
 /// A group in words: `cr_dist = mu1-s0.5 or mu1-s0.2, obstacles = 1/2/4`, prefixed with the
@@ -334,33 +486,74 @@ fn mean_text(v: &[f64]) -> String {
     format!("{} (n={})", mean_ci_text(&MeanCi::of(v)), v.len())
 }
 
-/// `claims.md` and `claims.csv` in `dir`; returns their paths.
-pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut md = String::from(
-        "| claim | paper | metric | a | against | a − b or a (95 % CI) | verdict |\n\
-         |---|---|---|---|---|---|---|\n",
+/// A p-value as the report prints it.
+fn p_text(p: f64) -> String {
+    if p.is_nan() {
+        "–".into()
+    } else if p < 1e-4 {
+        "< 0.0001".into()
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+/// `claims.md` and `claims.csv` in `dir`, with when each claim was fixed where `fixed` says
+/// (one entry per claim, in order); returns their paths.
+pub fn write(checked: &[Checked], fixed: &[String], dir: &Path) -> Result<Vec<PathBuf>> {
+    let family = checked.iter().filter(|c| !c.claim.secondary).count();
+    let header =
+        "| claim | paper | value | a | against | estimate (95 % CI) | p | fixed | verdict |\n\
+                  |---|---|---|---|---|---|---|---|---|\n";
+    let mut primary = format!(
+        "### Primary claims\n\nThe verdicts: Holm-adjusted p (over these {family} claims) below \
+         0.05, on the claim's side or not; the intervals are each claim's own 95 % interval.\n\n\
+         {header}"
     );
-    let mut csv =
-        String::from("claim,metric,against,n_a,mean_a,n_b,mean_b,estimate,lo,hi,df,verdict\n");
-    for c in checked {
+    let mut secondary = format!(
+        "### Secondary analyses\n\nReadings from their own, unadjusted p; they decide no \
+         verdict.\n\n{header}"
+    );
+    let mut csv = String::from(
+        "claim,secondary,value,against,n_a,mean_a,n_b,mean_b,estimate,lo,hi,df,p,p_holm,fixed,verdict\n",
+    );
+    for (k, c) in checked.iter().enumerate() {
+        let fixed = fixed.get(k).map_or("", String::as_str);
         let against = match &c.claim.against {
             Against::Group(g) => format!("{}: {}", describe(g), mean_text(&c.b)),
-            Against::Above(x) => format!("level {x}"),
+            Against::Above(x) => format!("above {x}"),
+            Against::Below(x) => format!("below {x}"),
+            Against::Trend => "slope on the mean CR of cr_dist > 0".into(),
         };
         let ci = c.interval.map_or("–".into(), |i| {
             format!("{:+.3} [{:+.3}, {:+.3}]", i.estimate, i.lo, i.hi)
         });
+        let p = match c.p_holm {
+            Some(q) => format!("{} (Holm {})", p_text(c.p), p_text(q)),
+            None => p_text(c.p),
+        };
+        let verdict = if c.claim.secondary {
+            format!("({})", c.verdict.word())
+        } else {
+            format!("**{}**", c.verdict.word())
+        };
+        let table = if c.claim.secondary {
+            &mut secondary
+        } else {
+            &mut primary
+        };
         writeln!(
-            md,
-            "| {} | {} | {} | {}: {} | {} | {} | **{}** |",
+            table,
+            "| {} | {} | {} | {}: {} | {} | {} | {} | {} | {} |",
             c.claim.text,
             c.claim.paper,
-            c.claim.metric.name(),
+            c.claim.value_name(),
             describe(&c.claim.a),
             mean_text(&c.a),
             against,
             ci,
-            c.verdict.word()
+            p,
+            fixed,
+            verdict
         )?;
         let mean = |v: &[f64]| MeanCi::of(v).mean;
         let (e, lo, hi, df) = c
@@ -371,12 +564,15 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
         let level = match c.claim.against {
             Against::Group(_) => "group".to_string(),
             Against::Above(x) => format!("above {x}"),
+            Against::Below(x) => format!("below {x}"),
+            Against::Trend => "trend cr_dist".to_string(),
         };
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&c.claim.text),
-            c.claim.metric.name(),
+            c.claim.secondary,
+            csv_field(&c.claim.value_name()),
             level,
             c.a.len(),
             csv_number(mean(&c.a)),
@@ -386,9 +582,13 @@ pub fn write(checked: &[Checked], dir: &Path) -> Result<Vec<PathBuf>> {
             csv_number(lo),
             csv_number(hi),
             csv_number(df),
+            csv_number(c.p),
+            csv_number(c.p_holm.unwrap_or(f64::NAN)),
+            csv_field(fixed),
             c.verdict.word()
         )?;
     }
+    let md = format!("{primary}\n{secondary}");
     let (p_md, p_csv) = (dir.join("claims.md"), dir.join("claims.csv"));
     put(&p_md, &md)?;
     put(&p_csv, &csv)?;
@@ -400,15 +600,42 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_verdict_is_the_side_the_whole_interval_is_on() {
-        let above = welch(&[4.0, 5.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
-        assert_eq!(Verdict::of(above.lo, above.hi, 0.0), Verdict::Reproduced);
-        let below = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
-        assert_eq!(Verdict::of(below.lo, below.hi, 0.0), Verdict::NotReproduced);
-        let overlapping = welch(&[0.6, 0.7, 0.8], &[0.1, 0.3, 0.5, 0.7, 0.9]).unwrap();
+    fn the_verdict_is_the_significant_side() {
+        // Above the bound, below it, or not significant; a "below" claim reads the other way.
+        assert_eq!(Verdict::of(0.01, 0.3, 0.0, false), Verdict::Reproduced);
+        assert_eq!(Verdict::of(0.01, -0.3, 0.0, false), Verdict::NotReproduced);
+        assert_eq!(Verdict::of(0.2, 0.3, 0.0, false), Verdict::Inconclusive);
         assert_eq!(
-            Verdict::of(overlapping.lo, overlapping.hi, 0.0),
+            Verdict::of(f64::NAN, 0.3, 0.0, false),
             Verdict::Inconclusive
         );
+        assert_eq!(Verdict::of(0.01, 0.02, 0.05, true), Verdict::Reproduced);
+        assert_eq!(Verdict::of(0.01, 0.08, 0.05, true), Verdict::NotReproduced);
+        // One claim: p < 0.05 exactly when its interval excludes the bound.
+        for (a, b) in [
+            (vec![4.0, 5.0, 6.0], vec![1.0, 2.0, 3.0]),
+            (vec![0.6, 0.7, 0.8], vec![0.1, 0.3, 0.5, 0.7, 0.9]),
+        ] {
+            let i = welch(&a, &b).unwrap();
+            assert_eq!(i.p_two_sided(0.0) < 0.05, i.lo > 0.0 || i.hi < 0.0, "{i:?}");
+        }
+    }
+
+    #[test]
+    fn mean_cr_of_the_paper_distributions() {
+        // Uniform over the levels 1..120 of 121: the mean is 60.5/121 = 0.5 exactly.
+        assert!((mean_cr("uniform").unwrap() - 0.5).abs() < 1e-12);
+        // Mirror images: k ↔ 121 − k maps mu0-sσ's weights onto mu1-sσ's, so the means add to 1.
+        for (lo, hi) in [("mu0-s0.2", "mu1-s0.2"), ("mu0-s0.5", "mu1-s0.5")] {
+            let (l, h) = (mean_cr(lo).unwrap(), mean_cr(hi).unwrap());
+            assert!((l + h - 1.0).abs() < 1e-9, "{lo} {l}, {hi} {h}");
+        }
+        // The paper's ordering of skew (fig:distributions) is the ordering of the means.
+        let order = [
+            "mu0-s0.2", "mu0-s0.3", "mu0-s0.5", "uniform", "mu1-s0.5", "mu1-s0.3", "mu1-s0.2",
+        ];
+        let m: Vec<f64> = order.iter().map(|d| mean_cr(d).unwrap()).collect();
+        assert!(m.windows(2).all(|w| w[0] < w[1]), "{m:?}");
+        assert_eq!(mean_cr("-"), None);
     }
 }

@@ -356,8 +356,9 @@ pub fn write(study: &Study) -> Result<Written> {
     md += &std::fs::read_to_string(dir.join("configs.md"))?;
     if !study.claims.is_empty() {
         let checked = super::claims::check(study)?;
-        let written = super::claims::write(&checked, &dir)?;
-        md += "\n## The paper's claims (95 % CI; the unit is the run)\n\n";
+        let fixed = super::claims::provenance::fixed(study, &checked);
+        let written = super::claims::write(&checked, &fixed, &dir)?;
+        md += "\n## The paper's claims (the unit is the run)\n\n";
         md += &std::fs::read_to_string(&written[0])?;
         files.extend(written);
     }
