@@ -2,12 +2,12 @@
 //! variance, Student's 95 % interval for a mean ([`MeanCi`], [`student`]), Welch's for a
 //! difference of means ([`welch`]), the least-squares slope with its interval ([`slope`]), the
 //! two-sided p-value of an interval's bound ([`Interval::p_two_sided`]), Holm's step-down
-//! adjustment of a family of p-values ([`holm`]), and Pearson's χ² goodness of fit
-//! ([`chi_square`]). The distributions are statrs': the t quantile ([`t975`]) is its Student's t
-//! `inverse_cdf`, the t p-value its `cdf`, the χ² p-value ([`chi_square_sf`]) its χ² survival
+//! adjustment of a family of p-values ([`holm`]), the balanced two-way analysis of variance
+//! ([`two_way`]), and Pearson's χ² goodness of fit ([`chi_square`]). The distributions are statrs': the t quantile ([`t975`]) is its Student's t
+//! `inverse_cdf`, the t p-value its survival function, the F p-value Fisher–Snedecor's, the χ² p-value ([`chi_square_sf`]) its χ² survival
 //! function.
 
-use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
+use statrs::distribution::{ChiSquared, ContinuousCDF, FisherSnedecor, StudentsT};
 
 /// The mean and the sample variance (n − 1 in the denominator) of `v`; NaN where undefined.
 pub fn mean_var(v: &[f64]) -> (f64, f64) {
@@ -164,6 +164,105 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
     out
 }
 
+/// One source of variation of a two-way analysis of variance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Source {
+    /// Sum of squares.
+    pub ss: f64,
+    /// Degrees of freedom.
+    pub df: f64,
+    /// F = (ss/df) / (residual ss / residual df); NaN for the residual itself.
+    pub f: f64,
+    /// P(F_{df, residual df} ≥ f); NaN for the residual.
+    pub p: f64,
+}
+
+/// A balanced two-way layout with replication, factors A (rows) and B (columns).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwoWay {
+    /// Factor A's main effect.
+    pub a: Source,
+    /// Factor B's main effect.
+    pub b: Source,
+    /// The interaction A × B.
+    pub ab: Source,
+    /// Within cells.
+    pub residual: Source,
+    /// Each level of A: its marginal mean with Student's 95 % interval from the residual mean
+    /// square (mean ± t₀.₉₇₅,df_E · √(MS_E / (b·n))).
+    pub a_means: Vec<Interval>,
+    /// Each level of B, the same with a·n.
+    pub b_means: Vec<Interval>,
+}
+
+/// The two-way analysis of variance of `cells[i][j]`, the replicates of level i of A and j of B:
+/// the classical decomposition SS_total = SS_A + SS_B + SS_AB + SS_E with F tests against the
+/// residual. `None` unless the layout is balanced (every cell has the same n ≥ 2) with at
+/// least two levels of each factor.
+pub fn two_way(cells: &[Vec<Vec<f64>>]) -> Option<TwoWay> {
+    let la = cells.len();
+    let lb = cells.first()?.len();
+    let n = cells.first()?.first()?.len();
+    if la < 2
+        || lb < 2
+        || n < 2
+        || cells
+            .iter()
+            .any(|r| r.len() != lb || r.iter().any(|c| c.len() != n))
+    {
+        return None;
+    }
+    let (fa, fb, fnn) = (la as f64, lb as f64, n as f64);
+    let cell: Vec<Vec<f64>> = cells
+        .iter()
+        .map(|r| r.iter().map(|c| mean_var(c).0).collect())
+        .collect();
+    let row: Vec<f64> = cell.iter().map(|r| r.iter().sum::<f64>() / fb).collect();
+    let col: Vec<f64> = (0..lb)
+        .map(|j| cell.iter().map(|r| r[j]).sum::<f64>() / fa)
+        .collect();
+    let grand = row.iter().sum::<f64>() / fa;
+    let ss_a = fb * fnn * row.iter().map(|m| (m - grand).powi(2)).sum::<f64>();
+    let ss_b = fa * fnn * col.iter().map(|m| (m - grand).powi(2)).sum::<f64>();
+    let mut ss_ab = 0.0;
+    let mut ss_e = 0.0;
+    for i in 0..la {
+        for j in 0..lb {
+            ss_ab += fnn * (cell[i][j] - row[i] - col[j] + grand).powi(2);
+            ss_e += cells[i][j]
+                .iter()
+                .map(|y| (y - cell[i][j]).powi(2))
+                .sum::<f64>();
+        }
+    }
+    let df_e = fa * fb * (fnn - 1.0);
+    let ms_e = ss_e / df_e;
+    let source = |ss: f64, df: f64| {
+        let f = (ss / df) / ms_e;
+        let p = FisherSnedecor::new(df, df_e).map_or(f64::NAN, |d| d.sf(f));
+        Source { ss, df, f, p }
+    };
+    let marginal = |means: &[f64], count: f64| -> Vec<Interval> {
+        means
+            .iter()
+            .map(|&m| Interval::t(m, (ms_e / count).sqrt(), df_e))
+            .collect()
+    };
+    Some(TwoWay {
+        a: source(ss_a, fa - 1.0),
+        b: source(ss_b, fb - 1.0),
+        ab: source(ss_ab, (fa - 1.0) * (fb - 1.0)),
+        residual: Source {
+            ss: ss_e,
+            df: df_e,
+            f: f64::NAN,
+            p: f64::NAN,
+        },
+        a_means: marginal(&row, fb * fnn),
+        b_means: marginal(&col, fa * fnn),
+    })
+}
+
 /// The result of a chi-square test.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gof {
@@ -279,6 +378,50 @@ mod tests {
         // Too few points, or no spread in x.
         assert!(slope(&[1.0, 2.0], &[1.0, 2.0]).is_none());
         assert!(slope(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_none());
+    }
+
+    #[test]
+    fn two_way_recovers_a_constructed_layout() {
+        // y = μ + α_i + β_j + ε with Σα = Σβ = 0, no interaction, and within-cell deviations
+        // ±e summing to zero in every cell: SS_A = b·n·Σα², SS_B = a·n·Σβ², SS_AB = 0,
+        // SS_E = a·b·n·e², by construction.
+        let (alpha, beta, e) = ([-0.1, 0.0, 0.1], [0.05, -0.05], 0.02);
+        let cells: Vec<Vec<Vec<f64>>> = alpha
+            .iter()
+            .map(|a| {
+                beta.iter()
+                    .map(|b| vec![0.7 + a + b + e, 0.7 + a + b - e])
+                    .collect()
+            })
+            .collect();
+        let t = two_way(&cells).unwrap();
+        assert!((t.a.ss - 2.0 * 2.0 * 0.02).abs() < 1e-12, "{t:?}");
+        assert!((t.b.ss - 3.0 * 2.0 * 0.005).abs() < 1e-12, "{t:?}");
+        assert!(
+            t.ab.ss.abs() < 1e-12 && (t.ab.p - 1.0).abs() < 1e-9,
+            "{t:?}"
+        );
+        assert!((t.residual.ss - 12.0 * e * e).abs() < 1e-12, "{t:?}");
+        assert_eq!(
+            (t.a.df, t.b.df, t.ab.df, t.residual.df),
+            (2.0, 1.0, 2.0, 6.0)
+        );
+        // F_A = (0.08/2)/(0.0048/6) = 50 on (2, 6): p = (1 + 2·50/6)^(−3) (the F(2, m) tail
+        // in closed form, (1 + 2F/m)^(−m/2)).
+        assert!((t.a.f - 50.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t.a.p - (1.0 + 100.0 / 6.0f64).powi(-3)).abs() < 1e-12,
+            "{t:?}"
+        );
+        // Marginal means: μ + α_i, half-width t(0.975, 6) · √(MS_E / 4) = 2.446912 · 0.01414.
+        assert!((t.a_means[2].estimate - 0.8).abs() < 1e-12);
+        let half = 2.446_912 * (0.0008f64 / 4.0).sqrt();
+        assert!((t.a_means[2].hi - 0.8 - half).abs() < 1e-6, "{t:?}");
+        // An unbalanced or too small layout is not analysed.
+        let mut unbalanced = cells.clone();
+        unbalanced[0][0].push(0.5);
+        assert!(two_way(&unbalanced).is_none());
+        assert!(two_way(&cells[..1]).is_none());
     }
 
     #[test]

@@ -208,7 +208,7 @@ fn finish(study: &Study, run: &Run, s: f64) {
     dir.create().unwrap();
     let o = Outcome {
         id: run.id.clone(),
-        steps: 100,
+        steps: run.config.steps,
         final_eval: Score {
             scenarios: 10,
             success: s,
@@ -436,6 +436,93 @@ fn the_report_says_from_git_whether_a_claim_came_before_its_runs() {
 }
 
 #[test]
+fn report_ranks_configurations_per_budget_and_splits_the_two_factors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name = \"two\"\n[base]\nmodel = \"point-mass\"\nsteps = 2000000\nvalidate_every = 1000000\n\
+         [axes]\ncr_dist = [\"uniform\", \"mu1-s0.2\"]\nobstacles = [\"1/1/1\", \"1/2/4\"]\n\
+         seed = \"1..=2\"\n[inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n",
+    )
+    .unwrap();
+    let study = Study::load(&file, None).unwrap();
+    // Final success y = 0.7 + α(cr) + β(obstacles) ± 0.01 over the two seeds, α = ∓0.05,
+    // β = ∓0.02: no interaction. At 10⁶ steps mu1-s0.2 trails uniform by 0.2 (ranks swap).
+    for run in &study.runs {
+        let l = |axis: &str| run.labels[study.axes.iter().position(|a| a == axis).unwrap()].clone();
+        let a = if l("cr_dist") == "uniform" {
+            -0.05
+        } else {
+            0.05
+        };
+        let b = if l("obstacles") == "1/1/1" {
+            -0.02
+        } else {
+            0.02
+        };
+        let e = if run.config.seed == 1 { 0.01 } else { -0.01 };
+        let y = 0.7 + a + b + e;
+        finish(&study, run, y);
+        let early = if a < 0.0 { y } else { y - 0.2 };
+        let row = |step: u64, success: f64| MetricsRow {
+            step,
+            episodes: step / 50,
+            success,
+            success_n: [success; 3],
+            success_cr: [success; 5],
+            critic_loss: 0.0,
+            actor_loss: 0.0,
+        };
+        study
+            .run_dir(run)
+            .write_metrics(&[row(1_000_000, early), row(2_000_000, y)])
+            .unwrap();
+    }
+    report::write(&study).unwrap();
+    let ranking = std::fs::read_to_string(study.dir.join("report/ranking.csv")).unwrap();
+    let ranks: Vec<(String, String, String)> = ranking
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].to_string(), f[1].to_string(), f[5].to_string())
+        })
+        .collect();
+    let rank = |config: &str, steps: &str| {
+        ranks
+            .iter()
+            .find(|r| r.0 == config && r.1 == steps)
+            .unwrap_or_else(|| panic!("{config} {steps}: {ranking}"))
+            .2
+            .clone()
+    };
+    // At 10⁶: uniform 0.63/0.67 above mu1-s0.2 0.55/0.59; at 2·10⁶ mu1-s0.2 1/2/4 is first.
+    assert_eq!(rank("uniform 1/2/4", "1000000"), "1", "{ranking}");
+    assert_eq!(rank("mu1-s0.2 1/1/1", "1000000"), "4", "{ranking}");
+    assert_eq!(rank("mu1-s0.2 1/2/4", "2000000"), "1", "{ranking}");
+    assert_eq!(rank("uniform 1/1/1", "2000000"), "4", "{ranking}");
+    // The two-way layout: SS_cr = b·n·Σα² = 2·2·0.005 = 0.02, SS_obst = 2·2·0.0008 = 0.0032,
+    // SS_E = 8 · 0.01² = 0.0008 on 4 df, no interaction.
+    let layout = std::fs::read_to_string(study.dir.join("report/two-way.csv")).unwrap();
+    let ss = |term: &str| -> f64 {
+        layout
+            .lines()
+            .find(|l| l.split(',').nth(1) == Some(term))
+            .unwrap_or_else(|| panic!("{term}: {layout}"))
+            .split(',')
+            .nth(6)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!((ss("cr_dist") - 0.02).abs() < 1e-6, "{layout}");
+    assert!((ss("obstacles") - 0.0032).abs() < 1e-6, "{layout}");
+    assert!(ss("cr_dist × obstacles").abs() < 1e-6, "{layout}");
+    assert!((ss("residual") - 0.0008).abs() < 1e-6, "{layout}");
+}
+
+#[test]
 fn report_draws_a_banded_figure_per_axis_beyond_eight_configurations() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("s.toml");
@@ -599,9 +686,9 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         assert_eq!(s.runs.len(), runs, "{file}");
         // The paper's claims (issue 15's list), checked by the report.
         let claims = [
-            ("main", 8),
-            ("bins", 2),
-            ("models", 8),
+            ("main", 12),
+            ("bins", 6),
+            ("models", 10),
             ("ship-pool", 1),
             ("main-5m", 6),
         ]

@@ -58,10 +58,12 @@
 pub mod claims;
 mod grid;
 pub mod local;
+mod ranking;
 pub mod report;
 pub mod runner;
 pub mod slurm;
 mod table;
+mod two_way;
 
 use crate::config::TrainConfig;
 use crate::run_dir::RunDir;

@@ -13,8 +13,12 @@
 //! - `final-success.png`: a boxplot of the final success per configuration (the paper's bin
 //!   figure);
 //! - `noise-<model>.png` for each noise evaluation: mean success against σ per configuration;
-//! - `claims.md`, `claims.csv`: the study's `[[claim]]`s, each with its 95 % interval and
-//!   verdict ([`super::claims`]);
+//! - `ranking.md`, `ranking.csv`: each configuration's success and rank at 10⁶, 2·10⁶, 5·10⁶,
+//!   … steps, when the runs reached two of them ([`super::ranking`]);
+//! - `two-way.md`, `two-way.csv`: CR distribution × obstacle ratio as a two-way layout, main
+//!   effects and interaction ([`super::two_way`]);
+//! - `claims.md`, `claims.csv`: the study's `[[claim]]`s, each with its 95 % interval, p-value
+//!   (Holm-adjusted over the primary ones), verdict and when it was fixed ([`super::claims`]);
 //! - `README.md`: what is there and which runs are missing.
 //!
 //! The interval is Student's t: mean ± t₀.₉₇₅,ₙ₋₁ · s/√n (s the sample standard deviation), left
@@ -354,6 +358,22 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     md += "## Final validation success per configuration (mean ± 95 % CI over seeds)\n\n";
     md += &std::fs::read_to_string(dir.join("configs.md"))?;
+    let configs_done: Vec<(String, Vec<&Finished>)> = group(&done, config_of)
+        .into_iter()
+        .map(|(k, v)| (label_of(&k), v))
+        .collect();
+    let ranking = super::ranking::write(study, &configs_done, &dir)?;
+    if let Some(m) = ranking.first() {
+        md += "\n## The ranking at each budget\n\n";
+        md += &std::fs::read_to_string(m)?;
+    }
+    files.extend(ranking);
+    let layout = super::two_way::write(study, &done, &dir)?;
+    if let Some(m) = layout.first() {
+        md += "\n## CR distribution × obstacle ratio\n\n";
+        md += &std::fs::read_to_string(m)?;
+    }
+    files.extend(layout);
     if !study.claims.is_empty() {
         let checked = super::claims::check(study)?;
         let fixed = super::claims::provenance::fixed(study, &checked);
