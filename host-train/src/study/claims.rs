@@ -588,7 +588,11 @@ pub fn write(checked: &[Checked], fixed: &[String], dir: &Path) -> Result<Vec<Pa
             c.verdict.word()
         )?;
     }
-    let md = format!("{primary}\n{secondary}");
+    let md = if checked.iter().any(|c| c.claim.secondary) {
+        format!("{primary}\n{secondary}")
+    } else {
+        primary
+    };
     let (p_md, p_csv) = (dir.join("claims.md"), dir.join("claims.csv"));
     put(&p_md, &md)?;
     put(&p_csv, &csv)?;
