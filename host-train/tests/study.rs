@@ -542,8 +542,9 @@ fn report_draws_a_banded_figure_per_axis_beyond_eight_configurations() {
         finish(&study, run, s);
     }
     let w = report::write(&study).unwrap();
-    // Nine configurations: their figure has lines only, then one banded figure per axis with
-    // 2 to 8 values (cr_dist, obstacles; not seed).
+    // Nine configurations: their figure has a panel per obstacle ratio with a banded line per
+    // distribution, then one banded figure per axis with 2 to 8 values (cr_dist, obstacles; not
+    // seed).
     let names: Vec<String> = w
         .learning
         .iter()
@@ -559,10 +560,11 @@ fn report_draws_a_banded_figure_per_axis_beyond_eight_configurations() {
     );
     assert!(w.learning.iter().all(|c| c.path.is_file()));
     assert_eq!(w.learning[0].bands.len(), 9);
-    assert!(w.learning[0]
-        .bands
-        .iter()
-        .all(|b| b.points.iter().all(|p| p.2 == p.1 && p.3 == p.1)));
+    // Two seeds per configuration, no two alike: every band has width at the final step.
+    assert!(w.learning[0].bands.iter().all(|b| {
+        let p = b.points[1];
+        p.2 < p.1 && p.1 < p.3
+    }));
     // Each axis value's curve: the mean of its 6 runs, ± t(0.975, 5) = 2.5706 (a t table) · s/√6,
     // against the values recomputed here from the runs' labels.
     let cr = study.axes.iter().position(|a| a == "cr_dist").unwrap();

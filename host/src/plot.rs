@@ -5,8 +5,12 @@
 //! `sans-serif` once per process. A PNG is rendered to a temporary file beside the target and
 //! renamed into place.
 
+mod panels;
+
+pub use panels::{intervals, panels, sequential, Line, Panel, Panels, Scores};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+pub use plotters::style::RGBColor;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -431,7 +435,7 @@ pub fn success_lines(
 }
 
 /// Colour of series `i`: the [`PALETTE`], then hues spread by the golden angle.
-fn series_color(i: usize) -> RGBColor {
+pub fn series_color(i: usize) -> RGBColor {
     match PALETTE.get(i) {
         Some(&c) => c,
         None => {
@@ -481,16 +485,17 @@ pub fn learning_bands(path: &Path, title: &str, bands: &[Band]) -> Result<(), Pl
     })
 }
 
-/// Boxplots, one box per group (label, values): the box spans the quartiles, the bar is the
-/// median, whiskers reach the extreme values, and every value is a dot.
+/// Boxplots, one box per group (label, colour, values) on a y axis fitted to the values: the
+/// box spans the quartiles, the bar is the median, whiskers reach the extreme values, and every
+/// value is a dot.
 #[derive(Debug, Clone)]
 pub struct Boxes {
     /// Title.
     pub title: String,
     /// y-axis label (values in [0, 1]).
     pub y_label: String,
-    /// The groups.
-    pub groups: Vec<(String, Vec<f64>)>,
+    /// The groups: label, colour, values.
+    pub groups: Vec<(String, RGBColor, Vec<f64>)>,
 }
 
 /// The `q`-quantile of sorted `v` (linear interpolation, as numpy's default).
@@ -503,13 +508,14 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 /// Draws [`Boxes`] into a PNG.
 pub fn boxplots(path: &Path, b: &Boxes) -> Result<(), PlotError> {
     let n = b.groups.len().max(1);
+    let (y0, y1) = panels::fitted(b.groups.iter().flat_map(|g| g.2.iter().copied()));
     render_png(path, ((120 + 110 * n as u32).max(600), 560), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(&b.title, (FONT, 20))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(56)
-            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.0)?;
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, y0..y1)?;
         chart
             .configure_mesh()
             .y_desc(b.y_label.as_str())
@@ -530,14 +536,14 @@ pub fn boxplots(path: &Path, b: &Boxes) -> Result<(), PlotError> {
             .axis_desc_style((FONT, 16))
             .disable_x_mesh()
             .draw()?;
-        for (i, (_, values)) in b.groups.iter().enumerate() {
+        for (i, (_, color, values)) in b.groups.iter().enumerate() {
             let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
             if v.is_empty() {
                 continue;
             }
             v.sort_by(f64::total_cmp);
             let x = i as f64;
-            let color = series_color(i);
+            let color = *color;
             let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
             let (lo, hi) = (v[0], v[v.len() - 1]);
             chart.draw_series([

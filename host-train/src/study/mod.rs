@@ -56,6 +56,7 @@
 //! Paths in the file are relative to the file; the runs' `config.toml` hold them absolute.
 
 pub mod claims;
+mod figures;
 mod grid;
 pub mod local;
 mod ranking;

@@ -31,7 +31,7 @@ use crate::stats::MeanCi;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use veer_host::plot::{self, Band, Boxes};
+use veer_host::plot::{self, Band};
 
 /// One row of a grouped table: a group's label and its statistics.
 #[derive(Debug, Clone, PartialEq)]
@@ -228,34 +228,15 @@ pub fn write(study: &Study) -> Result<Written> {
         files.extend(table_files(&dir, &stem, &[axis.as_str()], &rows)?);
     }
 
-    // Figures.
-    let mut bands = Vec::new();
-    let mut boxes = Vec::new();
-    // Beyond this many curves in one figure the bands hide each other: lines only (the
-    // intervals are in the tables), and a banded figure per axis besides.
+    // Figures: the paper's layout (super::figures); beyond 8 configurations also one banded
+    // figure per axis, over all the runs of each of its values.
     const MAX_BANDS: usize = 8;
-    let banded = configs.len() <= MAX_BANDS;
-    for (key, members) in group(&done, config_of) {
-        let label = format!("{} (n={})", label_of(&key), members.len());
-        bands.push(learning_band(study, &members, label, banded)?);
-        boxes.push((
-            label_of(&key),
-            members.iter().map(|m| m.1.final_eval.success).collect(),
-        ));
+    let mut figures = Vec::new();
+    for (path, bands) in super::figures::learning(study, &done, &dir)? {
+        files.push(path.clone());
+        figures.push(Curves { path, bands });
     }
-    let mut learning = Vec::new();
-    if !bands.is_empty() {
-        let title = if banded {
-            format!(
-                "{}: validation success, mean over seeds ± 95 % CI",
-                study.name
-            )
-        } else {
-            format!("{}: validation success, mean over seeds", study.name)
-        };
-        learning.push((dir.join("learning-curves.png"), title, bands));
-    }
-    if !banded {
+    if configs.len() > MAX_BANDS {
         for (i, axis) in study.axes.iter().enumerate() {
             let groups = group(&done, |r| vec![r.labels[i].clone()]);
             if Some(i) == seed_axis || !(2..=MAX_BANDS).contains(&groups.len()) {
@@ -272,70 +253,26 @@ pub fn write(study: &Study) -> Result<Written> {
                     _ => value.concat(),
                 };
                 let label = format!("{name} (n={})", members.len());
-                by.push(learning_band(study, &members, label, true)?);
+                by.push(super::figures::learning_band(study, &members, label)?);
             }
             let stem = axis.replace('.', "-");
             let title = format!(
                 "{}: validation success by {axis}, mean over runs ± 95 % CI",
                 study.name
             );
-            learning.push((
-                dir.join(format!("learning-curves-by-{stem}.png")),
-                title,
-                by,
-            ));
+            let path = dir.join(format!("learning-curves-by-{stem}.png"));
+            plot::learning_bands(&path, &title, &by)?;
+            files.push(path.clone());
+            figures.push(Curves { path, bands: by });
         }
     }
-    let mut figures = Vec::new();
-    for (path, title, bands) in learning {
-        plot::learning_bands(&path, &title, &bands)?;
-        files.push(path.clone());
-        figures.push(Curves { path, bands });
-    }
-    if !boxes.is_empty() {
-        let p = dir.join("final-success.png");
-        plot::boxplots(
-            &p,
-            &Boxes {
-                title: format!("{}: final validation success per configuration", study.name),
-                y_label: "success ratio (validation set)".into(),
-                groups: boxes,
-            },
-        )?;
-        files.push(p);
-    }
-    for n in &study.noise {
-        let mut series = Vec::new();
-        for (key, members) in group(&done, config_of) {
-            let pts = n
-                .values
-                .iter()
-                .map(|&v| {
-                    let at: Vec<f64> = members
-                        .iter()
-                        .filter_map(|m| {
-                            m.1.noise
-                                .iter()
-                                .find(|p| p.kind == n.kind.name() && p.value == v)
-                                .map(|p| p.score.success)
-                        })
-                        .collect();
-                    (f64::from(v), MeanCi::of(&at).mean)
-                })
-                .collect();
-            series.push((label_of(&key), pts));
-        }
-        if !series.is_empty() {
-            let p = dir.join(format!("noise-{}.png", n.kind.name()));
-            plot::success_lines(
-                &p,
-                &format!("{}: {} noise, mean over seeds", study.name, n.kind.name()),
-                "noise σ",
-                &series,
-            )?;
-            files.push(p);
-        }
-    }
+    let configs_done: Vec<(String, Vec<&Finished>)> = group(&done, config_of)
+        .into_iter()
+        .map(|(k, v)| (label_of(&k), v))
+        .collect();
+    files.extend(super::figures::finals(study, &done, &dir)?);
+    files.extend(super::figures::boxes(study, &done, &dir)?);
+    files.extend(super::figures::noise(study, &done, &dir)?);
 
     // The index.
     // The study file relative to this report, so that the link holds wherever the tree is.
@@ -358,10 +295,6 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     md += "## Final validation success per configuration (mean ± 95 % CI over seeds)\n\n";
     md += &std::fs::read_to_string(dir.join("configs.md"))?;
-    let configs_done: Vec<(String, Vec<&Finished>)> = group(&done, config_of)
-        .into_iter()
-        .map(|(k, v)| (label_of(&k), v))
-        .collect();
     let ranking = super::ranking::write(study, &configs_done, &dir)?;
     if let Some(m) = ranking.first() {
         md += "\n## The ranking at each budget\n\n";
@@ -398,44 +331,4 @@ pub fn write(study: &Study) -> Result<Written> {
         learning: figures,
         files,
     })
-}
-
-/// A group's learning curve: at each step every one of `members` validated at (the runs of a
-/// study share the schedule), the mean success and, when `banded`, ± its 95 % interval.
-fn learning_band(
-    study: &Study,
-    members: &[&Finished],
-    label: String,
-    banded: bool,
-) -> Result<Band> {
-    let curves = members
-        .iter()
-        .map(|m| study.run_dir(m.0).curve())
-        .collect::<Result<Vec<_>>>()?;
-    let steps: Vec<u64> = curves
-        .first()
-        .map(|c| {
-            c.iter()
-                .map(|p| p.0)
-                .filter(|s| curves.iter().all(|c| c.iter().any(|p| p.0 == *s)))
-                .collect()
-        })
-        .unwrap_or_default();
-    let points = steps
-        .iter()
-        .map(|&s| {
-            let at: Vec<f64> = curves
-                .iter()
-                .filter_map(|c| c.iter().find(|p| p.0 == s).map(|p| p.1))
-                .collect();
-            let m = MeanCi::of(&at);
-            let w = if m.ci95.is_nan() || !banded {
-                0.0
-            } else {
-                m.ci95
-            };
-            (s, m.mean, (m.mean - w).max(0.0), (m.mean + w).min(1.0))
-        })
-        .collect();
-    Ok(Band { label, points })
 }
