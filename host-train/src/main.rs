@@ -4,7 +4,7 @@
 
 use clap::Parser;
 use std::process::ExitCode;
-use veer_train::cli::{self, study::Interrupted};
+use veer_train::cli::{self, args::Stopped, study::Interrupted};
 
 fn main() -> ExitCode {
     match cli::run(cli::Cli::parse()) {
@@ -15,6 +15,11 @@ fn main() -> ExitCode {
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
             eprintln!("{e}");
             ExitCode::from(Interrupted::EXIT)
+        }
+        // `train` or `study run` stopped by a signal, checkpoints written: 128 + the signal.
+        Err(e) if e.downcast_ref::<Stopped>().is_some() => {
+            eprintln!("{e}");
+            ExitCode::from(e.downcast_ref::<Stopped>().map_or(1, Stopped::exit))
         }
         Err(e) => {
             eprintln!("error: {e:#}");

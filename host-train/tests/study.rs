@@ -774,3 +774,49 @@ fn select_picks_runs_by_axis_labels_and_names_typos() {
         assert!(format!("{e:#}").contains(says), "{e:#}");
     }
 }
+
+#[test]
+fn a_signal_stops_study_run_with_143_and_names_the_way_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = fixture(tmp.path());
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replace("steps = 1500", "steps = 100000000")).unwrap();
+    let dir = tmp.path().join("elsewhere");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(["study", "run"])
+        .arg(&file)
+        .arg("--dir")
+        .arg(&dir)
+        .args(["--jobs", "1", "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once a run has validated, SIGTERM: the study checkpoints and stops with 128 + 15.
+    let t0 = std::time::Instant::now();
+    let validated = || {
+        std::fs::read_dir(dir.join("runs")).is_ok_and(|runs| {
+            runs.flatten()
+                .any(|r| r.path().join("metrics.csv").is_file())
+        })
+    };
+    while !validated() {
+        assert!(t0.elapsed().as_secs() < 120, "no run validated");
+        assert!(child.try_wait().unwrap().is_none(), "exited early");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(143), "{err}");
+    // The hint to continue names the study directory that was given.
+    assert!(
+        err.contains("stopped by SIGTERM") && err.contains(&format!("--dir {}", dir.display())),
+        "{err}"
+    );
+}

@@ -292,3 +292,83 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
         assert!(!fresh.exists(), "{msg}: left {}", fresh.display());
     }
 }
+
+/// Sends `signal` (a `kill` name) to `child` once `ready` holds, and returns its exit status
+/// and standard error.
+fn stop_when(
+    mut child: std::process::Child,
+    ready: impl Fn() -> bool,
+    signal: &str,
+) -> (std::process::ExitStatus, String) {
+    let t0 = std::time::Instant::now();
+    while !ready() {
+        assert!(t0.elapsed().as_secs() < 120, "never ready");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "exited before the signal"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let pid = child.id().to_string();
+    let killed = std::process::Command::new("kill")
+        .args([&format!("-{signal}"), &pid])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_signal_stops_train_with_128_plus_its_number_and_the_run_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let dir = tmp.path().join("run");
+    let train = |resume: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"));
+        c.arg("train");
+        if resume {
+            c.arg("--resume").arg(&dir);
+        } else {
+            c.args(["--model", "point-mass", "--pool"])
+                .arg(&pool)
+                .arg("--validation")
+                .arg(&val)
+                .arg("--out")
+                .arg(&dir)
+                .args([
+                    "--seed",
+                    "2",
+                    "--validate-every",
+                    "500",
+                    "--checkpoint-every",
+                    "500",
+                ]);
+        }
+        c.args(["--steps", "100000000", "--quiet"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let metrics_rows = || {
+        std::fs::read_to_string(dir.join("metrics.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1))
+    };
+    // SIGTERM (Slurm's preemption) once a validation is in: 143, a checkpoint, the way on.
+    let (status, err) = stop_when(train(false), || metrics_rows() >= 1, "TERM");
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert!(
+        err.contains("stopped by SIGTERM") && err.contains("--resume"),
+        "{err}"
+    );
+    assert!(dir.join("checkpoint.bin").is_file());
+    // The run resumes from there, and Ctrl-C (SIGINT) gives 130.
+    let before = metrics_rows();
+    let (status, err) = stop_when(train(true), || metrics_rows() > before, "INT");
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("stopped by SIGINT"), "{err}");
+}

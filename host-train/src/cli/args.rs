@@ -2,7 +2,8 @@
 //! worker threads and the stop flag of a long job.
 
 use anyhow::{Context, Result};
-use std::sync::atomic::{AtomicBool, Ordering};
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 use veer_core::risk::Grid;
 use veer_host::cli::check_workers;
@@ -47,17 +48,61 @@ pub fn set_threads(threads: Option<usize>) -> Result<()> {
     Ok(())
 }
 
-/// A flag that SIGINT and SIGTERM (Ctrl-C, Slurm's preemption, `scancel`) raise after printing
-/// `message`: a long job finishes its episode, writes its checkpoint and stops.
+/// The first signal that asked this process to stop (0 before any).
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// A flag that becomes true on SIGINT, SIGTERM (Slurm's preemption, `scancel`) or SIGHUP, after
+/// `message` is printed; the job then finishes its episode, checkpoints and returns [`Stopped`].
 pub fn stop_flag(message: &'static str) -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    ctrlc::set_handler(move || {
-        eprintln!("\n{message}");
-        flag.store(true, Ordering::SeqCst);
-    })
-    .context("installing the signal handler")?;
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])
+        .context("installing the signal handler")?;
+    std::thread::spawn(move || {
+        for signal in signals.forever() {
+            let _ = STOP_SIGNAL.compare_exchange(0, signal, Ordering::SeqCst, Ordering::SeqCst);
+            eprintln!("\n{message}");
+            flag.store(true, Ordering::SeqCst);
+        }
+    });
     Ok(stop)
+}
+
+/// A long job stopped by a signal with its checkpoint written: the exit status is the shell's
+/// 128 + the signal (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP), so that a script or a
+/// scheduler can tell it from a finished job (0) and a failed one (1).
+#[derive(Debug, thiserror::Error)]
+#[error("stopped by {}: {next}", signal_name(*.signal))]
+pub struct Stopped {
+    /// The signal.
+    pub signal: i32,
+    /// What to do to continue.
+    pub next: String,
+}
+
+impl Stopped {
+    /// Stopped by the signal [`stop_flag`] saw (SIGINT if a caller set the flag itself).
+    pub fn new(next: String) -> Self {
+        let s = STOP_SIGNAL.load(Ordering::SeqCst);
+        Stopped {
+            signal: if s == 0 { SIGINT } else { s },
+            next,
+        }
+    }
+
+    /// The exit status, 128 + the signal.
+    pub fn exit(&self) -> u8 {
+        u8::try_from(128 + self.signal).unwrap_or(1)
+    }
+}
+
+fn signal_name(s: i32) -> &'static str {
+    match s {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        SIGHUP => "SIGHUP",
+        _ => "a signal",
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! `veer-train study`: the subcommands over [`crate::study`], their arguments and what each
 //! prints.
 
-use super::args::stop_flag;
+use super::args::{stop_flag, Stopped};
 use crate::study::runner::{self, Ended};
 use crate::study::slurm::{self, INTERRUPTED_EXIT};
 use crate::study::{local, read_outcome, report, RunStatus, Study};
@@ -283,18 +283,24 @@ fn run_local(a: RunArgs) -> Result<()> {
         r.finished.len(),
         study.runs.len()
     );
-    if !r.interrupted.is_empty() {
-        outln!(
-            "stopped: {} runs left (rerun `veer-train study run {}` to continue)",
-            r.interrupted.len(),
-            a.common.file.display()
-        );
-    }
     if !r.failed.is_empty() {
         for (id, e) in &r.failed {
             eprintln!("run {id} failed: {e}");
         }
         bail!("{} runs failed", r.failed.len());
+    }
+    if !r.interrupted.is_empty() {
+        let dir = a
+            .common
+            .dir
+            .as_ref()
+            .map_or_else(String::new, |d| format!(" --dir {}", d.display()));
+        return Err(Stopped::new(format!(
+            "{} runs checkpointed; rerun `veer-train study run {}{dir}` to continue",
+            r.interrupted.len(),
+            a.common.file.display()
+        ))
+        .into());
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `veer-train train` and `curves`.
 
-use super::args::stop_flag;
+use super::args::{stop_flag, Stopped};
 use crate::config::{EnvKind, TrainConfig};
 use crate::run_dir::RunDir;
 use crate::train::Show;
@@ -140,13 +140,13 @@ pub(super) fn train(a: TrainArgs) -> Result<()> {
         None => outln!("{} steps, {} episodes, {:.0} steps/s; no validation yet", r.steps, r.episodes, r.steps_per_second),
     }
     if r.interrupted {
-        outln!(
-            "interrupted: resume with `veer-train train --resume {}`",
+        return Err(Stopped::new(format!(
+            "checkpoint written; resume with `veer-train train --resume {}`",
             dir.path().display()
-        );
-    } else {
-        outln!("run directory: {}", dir.path().display());
+        ))
+        .into());
     }
+    outln!("run directory: {}", dir.path().display());
     Ok(())
 }
 
