@@ -558,3 +558,88 @@ fn old_scenario_files_upgrade_and_edited_records_are_named() {
         );
     }
 }
+
+#[test]
+fn sets_without_scenarios_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
+    let (val, actor) = (
+        data.join("point-mass.val").to_string_lossy().into_owned(),
+        data.join("point-mass.actor.veer")
+            .to_string_lossy()
+            .into_owned(),
+    );
+    // A validation set of 0 scenarios is not built (it used to be, and exit 0).
+    let pool = d("p.pool");
+    ok(&[
+        "pool",
+        "build",
+        "--model",
+        "point-mass",
+        "--size",
+        "3000",
+        "--seed",
+        "1",
+        "--out",
+        &pool,
+        "--quiet",
+    ]);
+    fails(
+        &[
+            "validation",
+            "build",
+            "--model",
+            "point-mass",
+            "--pool",
+            &pool,
+            "--out",
+            &d("v.val"),
+            "--seed",
+            "2",
+            "--size",
+            "0",
+        ],
+        "--size 0",
+    );
+    assert!(!dir.path().join("v.val").exists());
+    // An empty set written by an older build: train refuses it before making a run directory
+    // (it used to write NaN metrics), eval refuses it and --limit 0 (an empty table before).
+    let empty = dir.path().join("empty.val");
+    veer_host::scenario::validation::write(
+        &empty,
+        veer_host::model::ModelKind::PointMass,
+        veer_core::preset::RiskProfile::default(),
+        veer_core::risk::Grid::default(),
+        2,
+        &[],
+    )
+    .unwrap();
+    let empty = empty.to_string_lossy().into_owned();
+    fails(
+        &[
+            "train",
+            "--model",
+            "point-mass",
+            "--pool",
+            &pool,
+            "--validation",
+            &empty,
+            "--steps",
+            "1000",
+            "--out",
+            &d("run"),
+            "--quiet",
+        ],
+        "holds no scenarios",
+    );
+    assert!(!dir.path().join("run").exists());
+    fails(
+        &["eval", &actor, "--scenarios", &empty],
+        "holds no scenarios",
+    );
+    fails(
+        &["eval", &actor, "--scenarios", &val, "--limit", "0"],
+        "holds no scenarios",
+    );
+}

@@ -85,6 +85,9 @@ pub enum FormatError {
         /// Present.
         found: u64,
     },
+    /// A file (or the part of it a `--limit` keeps) without a scenario, where a set is needed.
+    #[error("holds no scenarios: a validation or evaluation set needs at least one")]
+    Empty,
     /// A record that is not a valid scenario.
     #[error("record {index}: {reason}")]
     BadRecord {

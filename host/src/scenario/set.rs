@@ -123,13 +123,17 @@ pub struct ScenarioSet {
 impl ScenarioSet {
     /// Opens a VEERSCEN file (pool or validation set) held to `rules` and `expect`
     /// ([`ScenarioFile::open_expecting`]), reads every record and validates the first
-    /// `expect.limit` (all if `None`) as scenarios. An empty file is an empty set.
+    /// `expect.limit` (all if `None`) as scenarios. A set without a scenario (an empty file,
+    /// `--limit 0`) is [`FormatError::Empty`]: its success ratio would be 0/0.
     pub fn open(path: &Path, expect: Expect, rules: ReadRules) -> Result<Self, FormatError> {
         let f = ScenarioFile::open_expecting(path, expect.kind, expect.model, rules)?;
         let header = *f.header();
         let mut records = f.read_all()?;
         if let Some(n) = expect.limit {
             records.truncate(n);
+        }
+        if records.is_empty() {
+            return Err(FormatError::Empty.in_file(header.kind.name(), path));
         }
         let scenarios =
             format::scenarios(&records).map_err(|e| e.in_file(header.kind.name(), path))?;

@@ -55,6 +55,9 @@ pub enum ValidationError {
         /// Records available.
         available: usize,
     },
+    /// A size of 0: a set without scenarios has no success ratio.
+    #[error("--size 0: a validation set needs at least one scenario")]
+    ZeroSize,
     /// A file problem.
     #[error(transparent)]
     Format(#[from] FormatError),
@@ -67,6 +70,9 @@ pub fn n_quotas(size: usize) -> [usize; 3] {
 
 /// Chooses `size` records from `index` (module docs); returns their indices, shuffled.
 pub fn select(index: &PoolIndex, size: usize, seed: u64) -> Result<Vec<u32>, ValidationError> {
+    if size == 0 {
+        return Err(ValidationError::ZeroSize);
+    }
     let mut rng = stream(seed, SELECTION_STREAM);
     let cells = index.cells() as usize;
     // Grown as records are chosen, never sized by `size` itself: an absurd --size is a
@@ -176,6 +182,9 @@ pub fn generated_counted(
     oversample: f64,
     max: u64,
 ) -> Result<(Vec<Record>, u64), ValidationError> {
+    if size == 0 {
+        return Err(ValidationError::ZeroSize);
+    }
     let cells = grid.cells();
     let quotas = n_quotas(size);
     let want: [usize; 3] = quotas.map(|q| (q as f64 * oversample.max(1.0)).ceil() as usize);
