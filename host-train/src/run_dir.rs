@@ -9,6 +9,7 @@
 //! | `learning_curve.png` | `train`, with `metrics.csv` | validation success over steps |
 //! | `actor.veer`, `actor.onnx` | `train` (ONNX at the end, feature `onnx`) | the latest actor |
 //! | `done.json` | `study run` / `study task`, last | the study's outcome of the run |
+//! | `run.lock` | `train`, while it runs | the pid of the process writing the run ([`RunDir::lock`]) |
 //!
 //! Every file is written whole by [`veer_host::output::write_atomically`] (temp file + rename),
 //! so a reader sees the old file or the new one, never half of one. `metrics.csv` is read by
@@ -42,6 +43,8 @@ impl RunDir {
     pub const ACTOR_ONNX: &'static str = "actor.onnx";
     /// A study's outcome of the run, written last.
     pub const DONE: &'static str = "done.json";
+    /// The lock of the process writing the run.
+    pub const LOCK: &'static str = "run.lock";
 
     /// The run directory at `path` (nothing is created).
     pub fn new(path: impl Into<PathBuf>) -> Self {
@@ -66,6 +69,15 @@ impl RunDir {
     /// Creates the directory (and its parents).
     pub fn create(&self) -> Result<()> {
         Ok(veer_host::output::create_dir(&self.path)?)
+    }
+
+    /// Locks the (existing) directory for this process until the lock is dropped: a second
+    /// writer is refused with this process's pid (veer_host::lock).
+    pub fn lock(&self) -> Result<veer_host::lock::Lock> {
+        Ok(veer_host::lock::Lock::acquire(
+            &self.file(Self::LOCK),
+            format!("run directory {}", self.path.display()),
+        )?)
     }
 
     /// Writes the run's file `name` whole, atomically.

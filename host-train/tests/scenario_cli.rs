@@ -643,3 +643,52 @@ fn sets_without_scenarios_are_refused() {
         "holds no scenarios",
     );
 }
+
+#[test]
+fn a_pool_has_one_builder_at_a_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let pool = dir.path().join("p.pool");
+    let lock = dir.path().join("p.pool.lock");
+    let args = |size: &str| {
+        [
+            "pool",
+            "build",
+            "--model",
+            "kvlcc2",
+            "--size",
+            size,
+            "--seed",
+            "1",
+            "--threads",
+            "1",
+            "--quiet",
+            "--out",
+        ]
+        .map(String::from)
+    };
+    // A long build of the ship's pool holds the lock (its pid in POOL.lock) …
+    let mut first = Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(args("100000"))
+        .arg(&pool)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&lock).map_or(true, |s| s.trim().is_empty()) {
+        assert!(t0.elapsed().as_secs() < 60, "the first build never locked");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // … and a second builder of the same pool is refused with it.
+    let second = Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(args("100000"))
+        .arg(&pool)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&second.stderr);
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(!second.status.success());
+    assert!(
+        err.contains(&format!("is in use by process {}", first.id())),
+        "{err}"
+    );
+}

@@ -372,3 +372,55 @@ fn a_signal_stops_train_with_128_plus_its_number_and_the_run_resumes() {
     assert_eq!(status.code(), Some(130), "{err}");
     assert!(err.contains("stopped by SIGINT"), "{err}");
 }
+
+#[test]
+fn two_trainings_on_one_directory_give_one_run_and_a_clear_refusal() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let dir = tmp.path().join("run");
+    let start = |seed: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
+            .args(["train", "--model", "point-mass", "--pool"])
+            .arg(&pool)
+            .arg("--validation")
+            .arg(&val)
+            .arg("--out")
+            .arg(&dir)
+            .args([
+                "--seed",
+                seed,
+                "--steps",
+                "6000",
+                "--validate-every",
+                "2000",
+                "--quiet",
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    // Started together, seeds 1 and 2: one trains, the other is refused and writes nothing.
+    let (a, b) = (start("1"), start("2"));
+    let pids = [a.id(), b.id()];
+    let outs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+    let ok: Vec<usize> = (0..2).filter(|&i| outs[i].status.success()).collect();
+    assert_eq!(ok.len(), 1, "{outs:?}");
+    let (won, lost) = (ok[0], 1 - ok[0]);
+    let err = String::from_utf8_lossy(&outs[lost].stderr);
+    assert!(
+        err.contains(&format!("in use by process {}", pids[won]))
+            || err.contains("already holds a run"),
+        "{err}"
+    );
+    // The directory is the winner's alone, and it resumes.
+    let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(config.contains(&format!("seed = {}", won + 1)), "{config}");
+    let more = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(["train", "--resume"])
+        .arg(&dir)
+        .args(["--steps", "8000", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(more.status.success(), "{more:?}");
+}

@@ -12,6 +12,7 @@
 //!   scenario file that every evaluation reads (both CLIs, training's validation, studies).
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
 //! - [`output`]: writing output files atomically, and standard output.
+//! - [`lock`]: one writer per run directory, study directory or pool.
 //! - `plot` (feature `plot`): PNG figures (plotters).
 
 // `unsafe` only for the read-only memory map of scenario files (`scenario::pool`), with its
@@ -20,6 +21,7 @@
 
 pub mod cli;
 pub mod eval;
+pub mod lock;
 pub mod model;
 pub mod output;
 #[cfg(feature = "plot")]

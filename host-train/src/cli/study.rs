@@ -268,6 +268,12 @@ fn run_local(a: RunArgs) -> Result<()> {
     check_workers("--jobs", jobs).map_err(anyhow::Error::msg)?;
     // A wrong --only fails before the pools are built.
     let runs = study.select(&a.only)?;
+    // One `study run` per study directory (veer_host::lock); Slurm's array tasks share theirs.
+    veer_host::output::create_dir(&study.dir)?;
+    let _lock = veer_host::lock::Lock::acquire(
+        &study.dir.join("study.lock"),
+        format!("study directory {}", study.dir.display()),
+    )?;
     for p in runner::prepare(&study, !a.quiet)? {
         eprintln!("built {}", p.display());
     }

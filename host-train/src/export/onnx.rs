@@ -138,7 +138,7 @@ fn floats(t: &pb::TensorProto) -> Result<(Vec<i64>, Vec<f32>)> {
         t.float_data.clone()
     } else {
         ensure!(
-            t.raw_data.len() % 4 == 0,
+            t.raw_data.len().is_multiple_of(4),
             "tensor {:?}: raw data not a whole number of f32",
             t.name
         );
@@ -357,7 +357,7 @@ impl TractActor {
 /// Runs an ONNX actor with tract on a batch of observations (row-major, `n₀` values each).
 pub fn run_tract(bytes: &[u8], n_in: usize, obs: &[f32]) -> Result<Vec<f32>> {
     ensure!(
-        n_in > 0 && obs.len() % n_in == 0,
+        n_in > 0 && obs.len().is_multiple_of(n_in),
         "observations are not a whole number of rows of {n_in}"
     );
     TractActor::new(bytes, n_in, obs.len() / n_in)?.run(obs)

@@ -641,7 +641,7 @@ impl Td3 {
         // On policy-delay steps the critic targets follow in the same pass (ω′ ← τω + (1−τ)ω′,
         // with the just-updated ω), fused into the optimizer's epilogue. Each critic's forward
         // runs right before its backward, so its weights are still in L2 when Adam reads them.
-        let delay = (self.updates + 1) % self.hp.policy_delay == 0;
+        let delay = (self.updates + 1).is_multiple_of(self.hp.policy_delay);
         let soft = Soft::new(self.hp.tau);
         let step = self.critic_opt.begin_step();
         let (p1, p2) = self.critic_p.split_at_mut(cl);

@@ -171,7 +171,7 @@ fn work(shared: &Shared) {
         }
         spins = spins.wrapping_add(1);
         // Reading the clock costs more than a spin: look every 64.
-        if spins % 64 == 0 && idle_since.elapsed() > SPIN {
+        if spins.is_multiple_of(64) && idle_since.elapsed() > SPIN {
             shared.parked.store(true, Ordering::SeqCst);
             if shared.job.load(Ordering::SeqCst).is_null() && !shared.exit.load(Ordering::SeqCst) {
                 thread::park();

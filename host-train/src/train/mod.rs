@@ -101,10 +101,20 @@ fn run<D: Dynamics + Clone + Sync>(
     // The environment's streams come from a seed of their own, so that they never coincide with
     // TD3's (seeded with the run seed itself).
     let mut env = Env::new(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
+    let resuming = resumed.is_some();
     let (mut td3, mut p) = learner(&model, cfg, resumed, threads)?;
     // Only now, with every input checked, does the run directory get its files: a run that
-    // fails to start leaves nothing behind.
+    // fails to start leaves nothing behind. One process writes it: a second one started on the
+    // same directory is refused here, and a fresh run looks again, under the lock, whether
+    // another has trained in it meanwhile.
     dir.create()?;
+    let _lock = dir.lock()?;
+    if !resuming && dir.has_checkpoint() {
+        bail!(
+            "{} already holds a run (another process trained in it); use --resume to continue it",
+            dir.path().display()
+        );
+    }
     dir.write_config(cfg)?;
 
     let bar = progress_bar(show, cfg.steps, p.step)?;

@@ -182,6 +182,15 @@ fn build_with<D: Dynamics + Sync>(
 ) -> Result<BuildReport, FormatError> {
     let want = opts.header();
     want.check()?;
+    // One writer per pool (crate::lock): `POOL.lock` beside it, held to the end of the build.
+    let mut lock_path = path.as_os_str().to_owned();
+    lock_path.push(".lock");
+    let _lock =
+        crate::lock::Lock::acquire(Path::new(&lock_path), format!("pool {}", path.display()))
+            .map_err(|e| FormatError::Io {
+                path: path.to_path_buf(),
+                error: std::io::Error::other(e.to_string()),
+            })?;
     let (mut file, have, torn) = open_for_append(path, &want)?;
     let generator = Generator::new(model, opts.grid, opts.seed);
     let target = match opts.stop_after {

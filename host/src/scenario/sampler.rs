@@ -214,7 +214,7 @@ impl fmt::Display for CrDistribution {
             CrDistribution::Uniform => f.write_str("uniform"),
             CrDistribution::Bin { lo, hi } => {
                 let t = |x: u32| {
-                    if x % 10 == 0 {
+                    if x.is_multiple_of(10) {
                         format!("{}", x / 10)
                     } else {
                         format!("{}", f64::from(x) / 10.0)
