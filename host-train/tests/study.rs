@@ -820,3 +820,56 @@ fn a_signal_stops_study_run_with_143_and_names_the_way_on() {
         "{err}"
     );
 }
+
+#[test]
+fn study_inputs_are_checked_where_they_are_given() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = fixture(tmp.path());
+    let text = std::fs::read_to_string(&file).unwrap();
+    let load_err = |edited: &str| {
+        std::fs::write(&file, edited).unwrap();
+        format!("{:#}", Study::load(&file, None).unwrap_err())
+    };
+    // A seed range too long is called that, not "not a range"; a reversed one is empty.
+    let err = load_err(&text.replace("seed = [1, 2]", "seed = \"1..=200000\""));
+    assert!(err.contains("holds more than 100000 values"), "{err}");
+    let err = load_err(&text.replace("seed = [1, 2]", "seed = \"5..2\""));
+    assert!(err.contains("is an empty range"), "{err}");
+    // What train would refuse for every run is refused when the study loads.
+    let err = load_err(&text.replace("validate_every = 500", "validate_every = 0"));
+    assert!(
+        err.contains("validate_every and checkpoint_every must be positive"),
+        "{err}"
+    );
+    std::fs::write(&file, &text).unwrap();
+    let study = Study::load(&file, None).unwrap();
+    // A line break in a value for the batch script would start a command there.
+    let o = |partition: &str| slurm::Options {
+        cpus_per_task: 1,
+        partition: Some(partition.to_string()),
+        veer_train: PathBuf::from("/opt/veer/veer-train"),
+        ..Default::default()
+    };
+    let err = slurm::write(&study, &o("gpu\nrm -rf ~"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("--partition") && err.contains("control character"),
+        "{err}"
+    );
+    assert!(slurm::write(&study, &o("gpu")).is_ok());
+    // A report of a directory where nothing ran is an error, not an empty report.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
+        .args(["study", "report"])
+        .arg(&file)
+        .arg("--dir")
+        .arg(tmp.path().join("nowhere"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("does not exist"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("nowhere").exists());
+}

@@ -147,6 +147,12 @@ pub fn run(cmd: StudyCmd) -> Result<()> {
         StudyCmd::Slurm(a) => slurm_cmd(a),
         StudyCmd::Report(a) => {
             let study = a.load()?;
+            anyhow::ensure!(
+                study.dir.is_dir(),
+                "study directory {} does not exist: no run of {} has started there (check --dir, or `study run` first)",
+                study.dir.display(),
+                study.file.display()
+            );
             let w = report::write(&study)?;
             outln!(
                 "{} of {} runs finished{}",

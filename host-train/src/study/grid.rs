@@ -91,8 +91,9 @@ fn flatten_axes(
                 continue;
             }
             toml::Value::Array(a) => a.clone(),
-            toml::Value::String(s) if s.contains("..") => range(s)
-                .with_context(|| format!("axis {key}: {s:?} is not a range A..=B or A..B"))?,
+            toml::Value::String(s) if s.contains("..") => {
+                range(s).map_err(|why| anyhow::anyhow!("axis {key}: {s:?} {why}"))?
+            }
             other => bail!("axis {key} must be an array of values or a range, not {other}"),
         };
         ensure!(!values.is_empty(), "axis {key} has no values");
@@ -101,19 +102,34 @@ fn flatten_axes(
     Ok(())
 }
 
-/// An integer range, Rust's syntax: `A..=B` (inclusive) or `A..B`.
-fn range(s: &str) -> Option<Vec<toml::Value>> {
+/// The most values a range axis may hold (a grid beyond it is refused anyway).
+const MAX_RANGE: i64 = 100_000;
+
+/// An integer range, Rust's syntax: `A..=B` (inclusive) or `A..B`; the error says what is wrong
+/// with it.
+fn range(s: &str) -> Result<Vec<toml::Value>, String> {
+    let syntax = || "is not a range A..=B or A..B of integers".to_string();
     let (a, b, inclusive) = match s.split_once("..=") {
         Some((a, b)) => (a, b, true),
-        None => {
-            let (a, b) = s.split_once("..")?;
-            (a, b, false)
-        }
+        None => s
+            .split_once("..")
+            .map(|(a, b)| (a, b, false))
+            .ok_or_else(syntax)?,
     };
-    let a: i64 = a.trim().parse().ok()?;
-    let b: i64 = b.trim().parse().ok()?;
-    let end = if inclusive { b.checked_add(1)? } else { b };
-    (a < end && end - a <= 100_000).then(|| (a..end).map(toml::Value::Integer).collect())
+    let a: i64 = a.trim().parse().map_err(|_| syntax())?;
+    let b: i64 = b.trim().parse().map_err(|_| syntax())?;
+    let end = if inclusive {
+        b.checked_add(1).ok_or_else(syntax)?
+    } else {
+        b
+    };
+    if a >= end {
+        return Err("is an empty range".into());
+    }
+    match end.checked_sub(a) {
+        Some(n) if n <= MAX_RANGE => Ok((a..end).map(toml::Value::Integer).collect()),
+        _ => Err(format!("holds more than {MAX_RANGE} values")),
+    }
 }
 
 /// Deep merge: tables merge key by key, anything else replaces.
@@ -196,6 +212,9 @@ fn make_run(
         }
     }
     cfg.validation = input.validation.clone();
+    // What `train` would refuse (validate_every = 0, --qat-from past --steps) is refused now,
+    // not when every run of the grid fails.
+    crate::train::check(&cfg)?;
     // The id's hash: the configuration with the paths as the study file gives them (relative to
     // it), so that moving a study keeps its ids, and without what resume may change.
     let written = TrainConfig {

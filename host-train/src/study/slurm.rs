@@ -63,7 +63,20 @@ fn quote(p: &Path) -> Result<String> {
     Ok(format!("'{s}'"))
 }
 
+/// A value going into an `#SBATCH` line: a line break or another control character would end
+/// the line and put the rest of the value into the script as a command.
+fn sbatch_value<'a>(flag: &str, v: &'a str) -> Result<&'a str> {
+    if v.chars().any(char::is_control) {
+        bail!(
+            "{flag} {v:?}: a control character (a line break, …) cannot go into the batch script"
+        );
+    }
+    Ok(v)
+}
+
 fn header(study: &Study, o: &Options, job: &str, log: &str) -> Result<String> {
+    sbatch_value("the study name", &study.name)?;
+    sbatch_value("the study directory", &study.dir.to_string_lossy())?;
     let mut s = String::from("#!/bin/bash\n");
     writeln!(s, "#SBATCH --job-name=veer-{}-{job}", study.name)?;
     writeln!(
@@ -74,19 +87,16 @@ fn header(study: &Study, o: &Options, job: &str, log: &str) -> Result<String> {
     writeln!(s, "#SBATCH --open-mode=append")?;
     writeln!(s, "#SBATCH --cpus-per-task={}", o.cpus_per_task.max(1))?;
     if let Some(p) = &o.partition {
-        writeln!(s, "#SBATCH --partition={p}")?;
+        writeln!(s, "#SBATCH --partition={}", sbatch_value("--partition", p)?)?;
     }
     if let Some(t) = &o.time {
-        writeln!(s, "#SBATCH --time={t}")?;
+        writeln!(s, "#SBATCH --time={}", sbatch_value("--time", t)?)?;
     }
     if let Some(m) = &o.mem {
-        writeln!(s, "#SBATCH --mem={m}")?;
+        writeln!(s, "#SBATCH --mem={}", sbatch_value("--mem", m)?)?;
     }
     for e in &o.extra {
-        if e.contains('\n') {
-            bail!("--sbatch {e:?}: one option per flag, without line breaks");
-        }
-        writeln!(s, "#SBATCH {e}")?;
+        writeln!(s, "#SBATCH {}", sbatch_value("--sbatch", e)?)?;
     }
     Ok(s)
 }

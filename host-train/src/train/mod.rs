@@ -196,8 +196,8 @@ fn run<D: Dynamics + Clone + Sync>(
     })
 }
 
-/// The checks on `cfg` that need no file.
-fn check(cfg: &TrainConfig) -> Result<()> {
+/// The checks on `cfg` that need no file (also a study's, on every run of its grid).
+pub(crate) fn check(cfg: &TrainConfig) -> Result<()> {
     ensure!(
         cfg.validate_every > 0 && cfg.checkpoint_every > 0,
         "validate_every and checkpoint_every must be positive"
