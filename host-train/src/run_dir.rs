@@ -46,6 +46,47 @@ impl RunDir {
     /// The lock of the process writing the run.
     pub const LOCK: &'static str = "run.lock";
 
+    /// Every file a run directory may hold.
+    pub const FILES: [&'static str; 8] = [
+        Self::CONFIG,
+        Self::CHECKPOINT,
+        Self::METRICS,
+        Self::CURVE,
+        Self::ACTOR,
+        Self::ACTOR_ONNX,
+        Self::DONE,
+        Self::LOCK,
+    ];
+
+    /// Refuses `out` as an output path when it is one of this run's files, existing (also
+    /// through a link) or still to be written (`done.json` of a running run): a command that
+    /// reads the run must not write over it.
+    pub fn refuse_as_output(&self, out: &Path) -> Result<()> {
+        let files: Vec<PathBuf> = Self::FILES.iter().map(|f| self.file(f)).collect();
+        veer_host::output::refuse_same_file(out, files.iter().map(PathBuf::as_path))?;
+        let here = std::fs::canonicalize(&self.path).ok();
+        let parent = out
+            .parent()
+            .map(|p| {
+                if p.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    p
+                }
+            })
+            .and_then(|p| std::fs::canonicalize(p).ok());
+        let name = out.file_name().and_then(|n| n.to_str());
+        if let (Some(h), Some(p), Some(n)) = (here, parent, name) {
+            anyhow::ensure!(
+                h != p || !Self::FILES.contains(&n),
+                "{}: is the run directory {}'s {n}: choose another output path",
+                out.display(),
+                self.path.display()
+            );
+        }
+        Ok(())
+    }
+
     /// The run directory at `path` (nothing is created).
     pub fn new(path: impl Into<PathBuf>) -> Self {
         RunDir { path: path.into() }

@@ -424,3 +424,40 @@ fn two_trainings_on_one_directory_give_one_run_and_a_clear_refusal() {
         .unwrap();
     assert!(more.status.success(), "{more:?}");
 }
+
+#[test]
+fn curves_never_writes_over_a_run_it_reads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let cfg = config(&pool, &val, EnvKind::Scenarios, 600);
+    let dir = tmp.path().join("r5");
+    run(&cfg, &dir, false, false).unwrap();
+    let before: Vec<Vec<u8>> = ["metrics.csv", "checkpoint.bin"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect();
+    let curves = |out: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
+            .arg("curves")
+            .arg("--out")
+            .arg(out)
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    // Its metrics, its checkpoint, and a file the run has not written yet (done.json): refused,
+    // nothing changed.
+    for name in ["metrics.csv", "checkpoint.bin", "done.json"] {
+        let out = curves(&dir.join(name));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}");
+        assert!(err.contains("choose another output path"), "{name}: {err}");
+    }
+    for (f, b) in ["metrics.csv", "checkpoint.bin"].iter().zip(&before) {
+        assert_eq!(&std::fs::read(dir.join(f)).unwrap(), b, "{f}");
+    }
+    assert!(!dir.join("done.json").exists());
+    // A PNG beside it is fine.
+    assert!(curves(&tmp.path().join("c.png")).status.success());
+    assert!(curves(&dir.join("compare.png")).status.success());
+}

@@ -157,7 +157,10 @@ pub(super) fn curves(a: CurvesArgs) -> Result<()> {
             Some((l, d)) => (l.to_string(), PathBuf::from(d)),
             None => (run.clone(), PathBuf::from(run)),
         };
-        curves.push((label, RunDir::new(dir).curve()?));
+        let run = RunDir::new(dir);
+        // The figure must not land on a file of a run it reads (metrics.csv, checkpoint.bin).
+        run.refuse_as_output(&a.out)?;
+        curves.push((label, run.curve()?));
     }
     veer_host::plot::learning_curves(&a.out, &curves)?;
     outln!("wrote {}", a.out.display());
