@@ -19,11 +19,24 @@ use core::fmt;
     serde(rename_all = "kebab-case")
 )]
 pub enum ModelKind {
+    // The CLI's help says it in words of its own: rustdoc's links would show as `[`PointMass`]`.
     /// The paper's point mass ([`PointMass`]; inputs surge force, yaw torque).
+    #[cfg_attr(
+        feature = "clap",
+        value(help = "the paper's point mass (inputs: surge force, yaw torque)")
+    )]
     PointMass,
     /// The kinematic bicycle mobile robot ([`Bicycle`]; force, steering).
+    #[cfg_attr(
+        feature = "clap",
+        value(help = "the kinematic bicycle mobile robot (inputs: force, steering)")
+    )]
     Robot,
     /// The KVLCC2 tanker, MMG model ([`Kvlcc2`]; propeller rps, rudder).
+    #[cfg_attr(
+        feature = "clap",
+        value(help = "the KVLCC2 tanker, MMG model (inputs: propeller rps, rudder)")
+    )]
     Kvlcc2,
 }
 

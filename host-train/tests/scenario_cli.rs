@@ -692,3 +692,35 @@ fn a_pool_has_one_builder_at_a_time() {
         "{err}"
     );
 }
+
+/// The subcommands a `--help` text lists under "Commands:" (`help` aside).
+fn subcommands(help: &str) -> Vec<String> {
+    help.lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn help_texts_are_plain_words() {
+    // Every command's help, nested ones too, without rustdoc's link syntax ([`PointMass`]).
+    let mut queue: Vec<Vec<String>> = vec![vec![]];
+    let mut seen = 0;
+    while let Some(path) = queue.pop() {
+        let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+        args.push("--help");
+        let help = ok(&args);
+        seen += 1;
+        assert!(!help.contains("[`"), "{path:?}:\n{help}");
+        for c in subcommands(&help) {
+            let mut next = path.clone();
+            next.push(c);
+            queue.push(next);
+        }
+    }
+    assert!(seen > 20, "only {seen} help texts");
+}
