@@ -724,3 +724,9 @@ fn help_texts_are_plain_words() {
     }
     assert!(seen > 20, "only {seen} help texts");
 }
+
+#[test]
+fn a_bench_of_no_steps_is_refused() {
+    // It printed "inf % of peak"; a count of 0 is a usage error naming the flag.
+    fails(&["bench", "--steps", "0"], "--steps");
+}

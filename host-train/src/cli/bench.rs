@@ -6,8 +6,8 @@ use veer_host::outln;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Environment steps to time (after the 5000 warm-up steps).
-    #[arg(long, default_value_t = 20_000)]
+    /// Environment steps to time (after the 5000 warm-up steps; at least 1).
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
