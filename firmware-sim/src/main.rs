@@ -455,7 +455,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
         let mut parts: Vec<&str> = vec![&header];
         parts.extend(traces.iter().map(String::as_str));
         run::write_text(path, &parts)?;
-        outln!("wrote {}", path.display());
+        veer_host::output::wrote(path, "")?;
     }
     if let Some(dir) = &a.out_dir {
         veer_host::output::create_dir(dir).map_err(|e| SimError::Io {

@@ -730,3 +730,38 @@ fn a_bench_of_no_steps_is_refused() {
     // It printed "inf % of peak"; a count of 0 is a usage error naming the flag.
     fails(&["bench", "--steps", "0"], "--steps");
 }
+
+#[test]
+fn standard_output_is_written_in_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let val = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/robot.val")
+        .to_string_lossy()
+        .into_owned();
+    let exe = env!("CARGO_BIN_EXE_veer-train");
+    let lines = |t: &str| t.lines().filter(|l| l.starts_with('{')).count();
+    // `--out /dev/stdout >> app.txt` appends: the lines that were there stay.
+    let app = d("app.txt");
+    std::fs::write(&app, "earlier line\n").unwrap();
+    let sh = |cmd: String| {
+        let out = Command::new("sh").arg("-c").arg(&cmd).output().unwrap();
+        assert!(out.status.success(), "{cmd}: {out:?}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    sh(format!(
+        "{exe} scenarios export {val} --out /dev/stdout >> {app}"
+    ));
+    let text = std::fs::read_to_string(&app).unwrap();
+    assert!(text.starts_with("earlier line\n"), "{}", &text[..200]);
+    assert_eq!(lines(&text), 2000);
+    // Into a pipe, by /dev/stdout or by `-`, with no file named "-" left behind.
+    for out in ["/dev/stdout", "-"] {
+        let n = sh(format!(
+            "cd {} && {exe} scenarios export {val} --out {out} | grep -c '^{{'",
+            dir.path().display()
+        ));
+        assert_eq!(n.trim(), "2000", "{out}");
+    }
+    assert!(!dir.path().join("-").exists());
+}

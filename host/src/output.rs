@@ -9,6 +9,11 @@
 //!   FIFO) is written **in place**: never replaced by a regular file. A write error there (no
 //!   space on `/dev/full`) is an error naming the path.
 //! - A directory (or a dangling symlink) is refused with its name.
+//! - **Standard output**, named `-` or by any path that is the file standard output already is
+//!   (`/dev/stdout`, `/proc/self/fd/1`, the file of a `>>` redirection), is written through the
+//!   process's own standard output: in place, at its position, keeping `>>`'s append, so
+//!   `--out /dev/stdout >> app.txt` adds to app.txt and `--out - | …` feeds a pipe. A command's
+//!   own notes about what it wrote then go to standard error ([`wrote`]).
 //!
 //! [`refuse_same_file`] keeps a command from writing over one of its inputs.
 //!
@@ -62,9 +67,70 @@ enum Target {
     Replace(PathBuf),
     /// Open and write in place (a device or a FIFO).
     InPlace,
+    /// The process's standard output (module docs).
+    Stdout(File),
+}
+
+/// Standard output as a file of its own (a duplicate of descriptor 1: the same open file, its
+/// offset and its append flag).
+#[cfg(unix)]
+fn stdout_file() -> Option<File> {
+    use std::os::fd::AsFd;
+    std::io::stdout()
+        .as_fd()
+        .try_clone_to_owned()
+        .ok()
+        .map(File::from)
+}
+
+#[cfg(not(unix))]
+fn stdout_file() -> Option<File> {
+    None
+}
+
+/// Standard output, when `path` names it: `-`, or (on unix) a path whose file is the one
+/// descriptor 1 is open on.
+fn stdout_target(path: &Path) -> Option<File> {
+    if path == Path::new("-") {
+        return stdout_file();
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let out = stdout_file()?;
+        let (o, p) = (out.metadata().ok()?, std::fs::metadata(path).ok()?);
+        if (o.dev(), o.ino()) == (p.dev(), p.ino()) {
+            return Some(out);
+        }
+    }
+    None
+}
+
+/// Whether `path` is written to standard output (module docs).
+pub fn is_stdout(path: &Path) -> bool {
+    stdout_target(path).is_some()
+}
+
+/// Notes that `path` was written (`wrote PATH` and `detail`), on standard output, or on standard
+/// error when the output itself went to standard output.
+pub fn wrote(path: &Path, detail: &str) -> Result<(), StdoutError> {
+    let line = if detail.is_empty() {
+        format!("wrote {}\n", path.display())
+    } else {
+        format!("wrote {} ({detail})\n", path.display())
+    };
+    if is_stdout(path) {
+        eprint!("{line}");
+        Ok(())
+    } else {
+        stdout(format_args!("{line}"))
+    }
 }
 
 fn target(path: &Path) -> Result<Target, OutputError> {
+    if let Some(out) = stdout_target(path) {
+        return Ok(Target::Stdout(out));
+    }
     let meta = match std::fs::symlink_metadata(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             return Ok(Target::Replace(path.to_path_buf()))
@@ -79,10 +145,7 @@ fn target(path: &Path) -> Result<Target, OutputError> {
                 format!("a symlink whose target cannot be written ({e})"),
             )
         })?;
-        return match target(&real)? {
-            Target::Replace(p) => Ok(Target::Replace(p)),
-            Target::InPlace => Ok(Target::InPlace),
-        };
+        return target(&real);
     }
     if meta.is_file() {
         Ok(Target::Replace(path.to_path_buf()))
@@ -99,6 +162,12 @@ pub fn write_atomically(
     fill: impl FnOnce(&mut BufWriter<&File>) -> std::io::Result<()>,
 ) -> Result<(), OutputError> {
     match target(path)? {
+        Target::Stdout(file) => {
+            let mut w = BufWriter::new(&file);
+            fill(&mut w)
+                .and_then(|_| w.flush())
+                .map_err(|e| fail(path, e))
+        }
         Target::InPlace => {
             let file = OpenOptions::new()
                 .write(true)

@@ -158,7 +158,7 @@ pub(super) fn quantize(a: QuantizeArgs) -> Result<()> {
         set.len(),
         a.calibrate.display()
     );
-    outln!("wrote {} ({} bytes)", a.out.display(), q8.len());
+    veer_host::output::wrote(&a.out, &format!("{} bytes", q8.len()))?;
     outln!(
         "|a_int8 - a_f32| over the calibration observations: max {:.5}, mean {:.6}",
         acc.max_abs,
@@ -194,11 +194,9 @@ pub(super) fn convert(a: ConvertArgs) -> Result<()> {
         actor.to_weights_file()?
     };
     write_bytes(&a.out, &bytes)?;
-    outln!(
-        "wrote {} ({} bytes, widths {:?})",
-        a.out.display(),
-        bytes.len(),
-        actor.widths
-    );
+    veer_host::output::wrote(
+        &a.out,
+        &format!("{} bytes, widths {:?}", bytes.len(), actor.widths),
+    )?;
     Ok(())
 }

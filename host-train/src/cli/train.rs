@@ -163,6 +163,6 @@ pub(super) fn curves(a: CurvesArgs) -> Result<()> {
         curves.push((label, run.curve()?));
     }
     veer_host::plot::learning_curves(&a.out, &curves)?;
-    outln!("wrote {}", a.out.display());
+    veer_host::output::wrote(&a.out, "")?;
     Ok(())
 }
