@@ -338,7 +338,8 @@ mod tests {
         let cases = [
             ("[axes]\ncr_dist = [\"mu9\"]\n", "run cr_dist = \"mu9\""),
             ("[axes]\nseeds = [1]\n", "not a valid run configuration"),
-            ("[axes]\nseed = \"3..1\"\n", "not a range"),
+            ("[axes]\nseed = \"3..1\"\n", "is an empty range"),
+            ("[axes]\nseed = \"1..x\"\n", "not a range"),
             ("[axes]\npool = [\"x\"]\n", "[inputs.<model>]"),
             (
                 "[[eval]]\nnoise = \"loud\"\nsigma = \"0.1\"\n",
