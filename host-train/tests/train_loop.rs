@@ -293,6 +293,19 @@ fn resume_refuses_edited_files_and_bad_flags_leave_nothing_behind() {
     }
 }
 
+/// `veer-train train` of a fresh point-mass run on the fixtures, into `dir`, with `seed`.
+fn train_cli(pool: &Path, val: &Path, dir: &Path, seed: &str) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"));
+    c.args(["train", "--model", "point-mass", "--pool"])
+        .arg(pool)
+        .arg("--validation")
+        .arg(val)
+        .arg("--out")
+        .arg(dir)
+        .args(["--seed", seed]);
+    c
+}
+
 /// Sends `signal` (a `kill` name) to `child` once `ready` holds, and returns its exit status
 /// and standard error.
 fn stop_when(
@@ -328,26 +341,15 @@ fn a_signal_stops_train_with_128_plus_its_number_and_the_run_resumes() {
     let (pool, val) = fixtures(tmp.path());
     let dir = tmp.path().join("run");
     let train = |resume: bool| {
-        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"));
-        c.arg("train");
-        if resume {
-            c.arg("--resume").arg(&dir);
+        let mut c = if resume {
+            let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"));
+            c.arg("train").arg("--resume").arg(&dir);
+            c
         } else {
-            c.args(["--model", "point-mass", "--pool"])
-                .arg(&pool)
-                .arg("--validation")
-                .arg(&val)
-                .arg("--out")
-                .arg(&dir)
-                .args([
-                    "--seed",
-                    "2",
-                    "--validate-every",
-                    "500",
-                    "--checkpoint-every",
-                    "500",
-                ]);
-        }
+            let mut c = train_cli(&pool, &val, &dir, "2");
+            c.args(["--validate-every", "500", "--checkpoint-every", "500"]);
+            c
+        };
         c.args(["--steps", "100000000", "--quiet"])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::piped())
@@ -379,22 +381,8 @@ fn two_trainings_on_one_directory_give_one_run_and_a_clear_refusal() {
     let (pool, val) = fixtures(tmp.path());
     let dir = tmp.path().join("run");
     let start = |seed: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_veer-train"))
-            .args(["train", "--model", "point-mass", "--pool"])
-            .arg(&pool)
-            .arg("--validation")
-            .arg(&val)
-            .arg("--out")
-            .arg(&dir)
-            .args([
-                "--seed",
-                seed,
-                "--steps",
-                "6000",
-                "--validate-every",
-                "2000",
-                "--quiet",
-            ])
+        train_cli(&pool, &val, &dir, seed)
+            .args(["--steps", "6000", "--validate-every", "2000", "--quiet"])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::piped())
             .spawn()

@@ -498,6 +498,16 @@ pub struct Boxes {
     pub groups: Vec<(String, RGBColor, Vec<f64>)>,
 }
 
+/// The label of a category axis at `x`: category i sits at x = i, between them nothing.
+fn category(x: &f64, label: impl Fn(usize) -> Option<String>) -> String {
+    let i = x.round();
+    if (x - i).abs() < 1e-6 && i >= 0.0 {
+        label(i as usize).unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
 /// The `q`-quantile of sorted `v` (linear interpolation, as numpy's default).
 fn quantile(v: &[f64], q: f64) -> f64 {
     let pos = q * (v.len() - 1) as f64;
@@ -520,17 +530,7 @@ pub fn boxplots(path: &Path, b: &Boxes) -> Result<(), PlotError> {
             .configure_mesh()
             .y_desc(b.y_label.as_str())
             .x_labels(n)
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    b.groups
-                        .get(i as usize)
-                        .map(|g| g.0.clone())
-                        .unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&|x| category(x, |i| b.groups.get(i).map(|g| g.0.clone())))
             .x_label_style((FONT, 12))
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 16))

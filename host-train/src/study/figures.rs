@@ -201,6 +201,15 @@ impl<'s> Layout<'s> {
     }
 }
 
+/// A figure's key in its title: ` (robot)`, nothing for a study of one figure.
+fn figure_key(suffix: &str) -> String {
+    if suffix.is_empty() {
+        String::new()
+    } else {
+        format!(" ({suffix})")
+    }
+}
+
 /// `name[-suffix].png` in `dir`.
 fn file(dir: &Path, name: &str, suffix: &str) -> PathBuf {
     if suffix.is_empty() {
@@ -276,11 +285,7 @@ pub(super) fn learning(
             drawn.push(Panel { title, lines: ls });
         }
         let path = file(dir, "learning-curves", &suffix);
-        let what = if suffix.is_empty() {
-            String::new()
-        } else {
-            format!(" ({suffix})")
-        };
+        let what = figure_key(&suffix);
         plot::panels(
             &path,
             &Panels {
@@ -383,11 +388,7 @@ pub(super) fn finals(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec
             })
             .collect();
         let path = file(dir, "final-success", &suffix);
-        let what = if suffix.is_empty() {
-            String::new()
-        } else {
-            format!(" ({suffix})")
-        };
+        let what = figure_key(&suffix);
         plot::intervals(
             &path,
             &format!(

@@ -4,7 +4,7 @@
 //! column right of the panels, never over the data ([`panels`]); and final scores as points with
 //! their intervals, each seed a dot ([`intervals`]).
 
-use super::{render_png, PlotError, FONT};
+use super::{category, render_png, PlotError, FONT};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -219,17 +219,7 @@ pub fn intervals(
                 .configure_mesh()
                 .y_desc(y_label)
                 .x_labels(n)
-                .x_label_formatter(&|x| {
-                    let i = x.round();
-                    if (x - i).abs() < 1e-6 && i >= 0.0 {
-                        groups
-                            .get(i as usize)
-                            .map(|g| g.label.clone())
-                            .unwrap_or_default()
-                    } else {
-                        String::new()
-                    }
-                })
+                .x_label_formatter(&|x| category(x, |i| groups.get(i).map(|g| g.label.clone())))
                 .x_label_style((FONT, 12))
                 .label_style((FONT, 13))
                 .axis_desc_style((FONT, 15))
