@@ -873,3 +873,34 @@ fn study_inputs_are_checked_where_they_are_given() {
     );
     assert!(!tmp.path().join("nowhere").exists());
 }
+
+#[test]
+fn an_edited_done_json_does_not_reach_the_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = fixture(tmp.path());
+    // Without noise evaluations, so that `finish`'s outcomes are whole.
+    let text = std::fs::read_to_string(&file).unwrap();
+    let cut = text.find("[[eval]]").unwrap();
+    std::fs::write(&file, &text[..cut]).unwrap();
+    let study = Study::load(&file, None).unwrap();
+    for run in &study.runs {
+        finish(&study, run, 0.7);
+    }
+    // One outcome edited to a success no run can have: left out, named as not finished.
+    let edited = study.run_dir(&study.runs[0]).file(RunDir::DONE);
+    let text = std::fs::read_to_string(&edited).unwrap();
+    std::fs::write(
+        &edited,
+        text.replace("\"success\":0.7", "\"success\":1e308"),
+    )
+    .unwrap();
+    assert_ne!(
+        std::fs::read_to_string(&edited).unwrap(),
+        text,
+        "the edit took"
+    );
+    assert_ne!(study.state(&study.runs[0]), RunStatus::Done);
+    let w = report::write(&study).unwrap();
+    assert_eq!(w.missing, vec![study.runs[0].id.clone()]);
+    assert!(w.configs.iter().all(|c| c.success.mean <= 1.0));
+}

@@ -432,7 +432,55 @@ fn clean(p: &Path) -> PathBuf {
     out
 }
 
-/// `done.json` of a run directory, if it is there and reads.
+/// `done.json` of a run directory, if it is there, reads and holds ratios a run can have
+/// ([`Outcome::check`]); one that does not (edited, damaged) counts as not finished, so the
+/// report names the run among the unfinished and `study run` evaluates it again.
 pub fn read_outcome(dir: &RunDir) -> Option<Outcome> {
-    serde_json::from_slice(&dir.read(RunDir::DONE).ok()?).ok()
+    let o: Outcome = serde_json::from_slice(&dir.read(RunDir::DONE).ok()?).ok()?;
+    match o.check() {
+        Ok(()) => Some(o),
+        Err(why) => {
+            eprintln!(
+                "warning: {}: {why}; the run counts as not finished (`study run` evaluates it again)",
+                dir.file(RunDir::DONE).display()
+            );
+            None
+        }
+    }
+}
+
+impl Score {
+    /// Every ratio in [0, 1] (a `null` per-N ratio allowed), over at least one scenario.
+    fn check(&self, what: &str) -> Result<(), String> {
+        let ratio = |x: f64| (0.0..=1.0).contains(&x);
+        if self.scenarios == 0 {
+            return Err(format!("{what}: 0 scenarios"));
+        }
+        if !ratio(self.success) {
+            return Err(format!(
+                "{what}: success {} is not a ratio in [0, 1]",
+                self.success
+            ));
+        }
+        if let Some(x) = self.success_n.iter().flatten().find(|x| !ratio(**x)) {
+            return Err(format!(
+                "{what}: a per-N success {x} is not a ratio in [0, 1]"
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Outcome {
+    /// What a run can have written: ratios in [0, 1] over at least one scenario, finite σ.
+    pub fn check(&self) -> Result<(), String> {
+        self.final_eval.check("final_eval")?;
+        for p in &self.noise {
+            if !p.value.is_finite() {
+                return Err(format!("noise {}: σ {:?} is not finite", p.kind, p.value));
+            }
+            p.score.check(&format!("noise {} at {}", p.kind, p.value))?;
+        }
+        Ok(())
+    }
 }
