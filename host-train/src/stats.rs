@@ -84,10 +84,10 @@ impl Interval {
     /// t = (estimate − bound)/se. The interval excludes `bound` exactly when this is below 0.05.
     /// A zero standard error gives 0 (or 1 when the estimate is the bound).
     pub fn p_two_sided(&self, bound: f64) -> f64 {
-        let t = (self.estimate - bound) / self.se;
         if self.se == 0.0 {
             return if self.estimate == bound { 1.0 } else { 0.0 };
         }
+        let t = (self.estimate - bound) / self.se;
         StudentsT::new(0.0, 1.0, self.df).map_or(f64::NAN, |d| 2.0 * d.sf(t.abs()))
     }
 }

@@ -377,13 +377,7 @@ pub(super) fn sample(a: Sample) -> Result<()> {
         "{} draws, {} {}: chi2 = {:.2}, df = {}, p = {:.4e} against the target (after renormalisation)",
         a.count, a.cr, ratio_str(&a.ratio), g.statistic, g.df, g.p_value
     );
-    let weights = a.cr.weights(cells)?;
-    let nominal = weights
-        .iter()
-        .enumerate()
-        .map(|(k, w)| w * k as f64 / f64::from(cells))
-        .sum::<f64>()
-        / weights.iter().sum::<f64>();
+    let nominal = a.cr.mean_cr(cells)?;
     outln!(
         "N_obst shares {:.4} / {:.4} / {:.4}; mean CR {:.4} (the distribution's own mean {:.4})",
         fit.share(1),

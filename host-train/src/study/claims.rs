@@ -291,20 +291,15 @@ pub(super) fn parse(c: &ClaimFile, index: usize, this: &Study) -> Result<Claim> 
     })
 }
 
-/// The mean CR of a named or custom distribution on the paper's 11 × 11 grid: Σ w_k · k/121 /
-/// Σ w_k over the levels k = 1..120 (`None` for a spec that is not a distribution, e.g. the
+/// The mean CR of a named or custom distribution on the paper's 11 × 11 grid
+/// ([`CrDistribution::mean_cr`]; `None` for a spec that is not a distribution, e.g. the
 /// baseline's `-`).
 pub fn mean_cr(spec: &str) -> Option<f64> {
-    let cells = Grid::default().cells();
-    let w = CrDistribution::parse(spec).ok()?.weights(cells).ok()?;
-    let total: f64 = w.iter().sum();
-    (total > 0.0).then(|| {
-        w.iter()
-            .enumerate()
-            .map(|(k, wk)| wk * k as f64 / f64::from(cells))
-            .sum::<f64>()
-            / total
-    })
+    CrDistribution::parse(spec)
+        .ok()?
+        .mean_cr(Grid::default().cells())
+        .ok()
+        .filter(|m| m.is_finite())
 }
 
 /// σ as written (`0.15`) against σ as a sweep computes it (`0 + 3 · 0.05` in f32).

@@ -17,15 +17,47 @@ use super::claims::mean_cr;
 use super::{Outcome, Run, Study};
 use crate::stats::MeanCi;
 use anyhow::Result;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use veer_host::plot::{self, Band, Boxes, Line, Panel, Panels, Scores};
 
 /// A finished run and its outcome.
 type Finished<'a> = (&'a Run, Outcome);
 
+/// Every finished run's learning curve, (step, validation success), by run id: read once per
+/// report, drawn by several figures and the ranking.
+pub(super) type RunCurves = HashMap<String, Vec<(u64, f64)>>;
+
+/// Reads the learning curve of every run of `done`.
+pub(super) fn curves(study: &Study, done: &[Finished]) -> Result<RunCurves> {
+    done.iter()
+        .map(|(r, _)| Ok((r.id.clone(), study.run_dir(r).curve()?)))
+        .collect()
+}
+
 /// Axes the figures lay out themselves: lines, panels, or not at all.
 const LINES: &str = "cr_dist";
 const PANELS: &str = "obstacles";
+
+/// The runs drawn as one line.
+pub(super) struct LineRuns<'a> {
+    label: String,
+    color: plot::RGBColor,
+    dashed: bool,
+    members: Vec<&'a Finished<'a>>,
+}
+
+/// One panel's lines, and its caption.
+pub(super) struct PanelRuns<'a> {
+    title: String,
+    lines: Vec<LineRuns<'a>>,
+}
+
+/// One figure's panels, and the suffix of its file (empty for a study of one figure).
+pub(super) struct Figure<'a> {
+    suffix: String,
+    panels: Vec<PanelRuns<'a>>,
+}
 
 /// How the runs of a study are drawn.
 struct Layout<'s> {
@@ -36,14 +68,7 @@ struct Layout<'s> {
 
 impl<'s> Layout<'s> {
     fn of(study: &'s Study) -> Self {
-        let mut ranked: Vec<String> = Vec::new();
-        if let Some(i) = study.axes.iter().position(|a| a == LINES) {
-            for r in &study.runs {
-                if r.labels[i] != "-" && !ranked.contains(&r.labels[i]) {
-                    ranked.push(r.labels[i].clone());
-                }
-            }
-        }
+        let mut ranked = study.levels(LINES);
         ranked.sort_by(|a, b| {
             let (x, y) = (mean_cr(a), mean_cr(b));
             x.partial_cmp(&y).unwrap_or(std::cmp::Ordering::Equal)
@@ -51,12 +76,9 @@ impl<'s> Layout<'s> {
         Layout { study, ranked }
     }
 
-    fn axis(&self, name: &str) -> Option<usize> {
-        self.study.axes.iter().position(|a| a == name)
-    }
-
     fn label(&self, r: &Run, name: &str) -> Option<String> {
-        self.axis(name).map(|i| r.labels[i].clone())
+        let i = self.study.axes.iter().position(|a| a == name)?;
+        Some(r.labels[i].clone())
     }
 
     fn is_baseline(&self, r: &Run) -> bool {
@@ -83,7 +105,8 @@ impl<'s> Layout<'s> {
             .unwrap_or(0)
     }
 
-    /// The line a run belongs to: its label, colour and whether it is dashed.
+    /// The line a run belongs to: its label (its distribution; every other axis is a figure or
+    /// a panel), colour and whether it is dashed.
     fn line(&self, r: &Run, order: usize) -> (String, plot::RGBColor, bool) {
         if self.is_baseline(r) {
             return (
@@ -94,111 +117,72 @@ impl<'s> Layout<'s> {
         }
         match self.label(r, LINES) {
             Some(d) if !self.ranked.is_empty() => {
-                let k = self.rank(r);
                 let t = if self.ranked.len() > 1 {
-                    k as f64 / (self.ranked.len() - 1) as f64
+                    self.rank(r) as f64 / (self.ranked.len() - 1) as f64
                 } else {
                     1.0
                 };
-                let rest = self.rest(r);
-                let label = if rest.is_empty() {
-                    d
-                } else {
-                    format!("{d} {rest}")
-                };
-                (label, plot::sequential(t), false)
+                (d, plot::sequential(t), false)
             }
-            _ => (self.rest(r), plot::series_color(order), false),
+            _ => (String::new(), plot::series_color(order), false),
         }
     }
+}
 
-    /// A run's other labels (not seed, env, panels, figure key) in words.
-    fn rest(&self, r: &Run) -> String {
-        let key = self.key(r);
-        let words: Vec<&str> = self
-            .study
-            .axes
-            .iter()
-            .zip(&r.labels)
-            .filter(|(a, l)| {
-                !matches!(a.as_str(), "seed" | "env" | LINES | PANELS)
-                    && l.as_str() != "-"
-                    && !key.contains(l)
-            })
-            .map(|(_, l)| l.as_str())
-            .collect();
-        words.join(" ")
-    }
-
-    /// Figures: (file suffix, panels (title, runs by line)).
-    #[allow(clippy::type_complexity)]
-    fn arrange<'a>(
-        &self,
-        done: &'a [Finished<'a>],
-    ) -> Vec<(
-        String,
-        Vec<(
-            String,
-            Vec<(String, plot::RGBColor, bool, Vec<&'a Finished<'a>>)>,
-        )>,
-    )> {
-        let mut keys: Vec<Vec<String>> = Vec::new();
-        for f in done {
-            let k = self.key(f.0);
-            if !keys.contains(&k) {
-                keys.push(k);
-            }
+/// The figures of `done`: one per value of the axes that are neither lines nor panels, a panel
+/// per obstacle ratio (the baseline in each), a line per CR distribution, light to dark and the
+/// baseline last.
+pub(super) fn arrange<'a>(study: &Study, done: &'a [Finished<'a>]) -> Vec<Figure<'a>> {
+    let layout = Layout::of(study);
+    let mut keys: Vec<Vec<String>> = Vec::new();
+    for f in done {
+        let k = layout.key(f.0);
+        if !keys.contains(&k) {
+            keys.push(k);
         }
-        let panels_of: Vec<String> = match self.axis(PANELS) {
-            Some(i) => {
-                let mut v: Vec<String> = Vec::new();
-                for r in &self.study.runs {
-                    if r.labels[i] != "-" && !v.contains(&r.labels[i]) {
-                        v.push(r.labels[i].clone());
-                    }
-                }
-                v
-            }
-            None => Vec::new(),
-        };
-        keys.iter()
-            .map(|k| {
-                let in_figure: Vec<&Finished> =
-                    done.iter().filter(|f| self.key(f.0) == *k).collect();
-                let titles: Vec<Option<String>> = if panels_of.is_empty() {
-                    vec![None]
-                } else {
-                    panels_of.iter().cloned().map(Some).collect()
-                };
-                let panels = titles
-                    .into_iter()
-                    .map(|t| {
-                        let mut lines: Vec<(String, plot::RGBColor, bool, Vec<&Finished>)> =
-                            Vec::new();
-                        for f in &in_figure {
-                            let p = self.label(f.0, PANELS);
-                            let here = t.is_none()
-                                || p.as_deref() == t.as_deref()
-                                || p.as_deref() == Some("-");
-                            if !here {
-                                continue;
-                            }
-                            let (label, color, dashed) = self.line(f.0, lines.len());
-                            match lines.iter_mut().find(|l| l.0 == label) {
-                                Some(l) => l.3.push(f),
-                                None => lines.push((label, color, dashed, vec![f])),
-                            }
+    }
+    let panels_of = study.levels(PANELS);
+    let titles: Vec<Option<&String>> = if panels_of.is_empty() {
+        vec![None]
+    } else {
+        panels_of.iter().map(Some).collect()
+    };
+    keys.iter()
+        .map(|k| {
+            let in_figure: Vec<&Finished> = done.iter().filter(|f| layout.key(f.0) == *k).collect();
+            let panels = titles
+                .iter()
+                .map(|t| {
+                    let mut lines: Vec<LineRuns> = Vec::new();
+                    for f in &in_figure {
+                        let p = layout.label(f.0, PANELS);
+                        let here = t.is_none() || p.as_ref() == *t || p.as_deref() == Some("-");
+                        if !here {
+                            continue;
                         }
-                        // Light to dark as in the paper's legend, the baseline last.
-                        lines.sort_by_key(|l| (l.2, self.rank(l.3[0].0)));
-                        let title = t.map_or_else(String::new, |t| format!("obstacles {t}"));
-                        (title, lines)
-                    })
-                    .collect();
-                (k.join("-"), panels)
-            })
-            .collect()
-    }
+                        let (label, color, dashed) = layout.line(f.0, lines.len());
+                        match lines.iter_mut().find(|l| l.label == label) {
+                            Some(l) => l.members.push(f),
+                            None => lines.push(LineRuns {
+                                label,
+                                color,
+                                dashed,
+                                members: vec![f],
+                            }),
+                        }
+                    }
+                    // Light to dark as in the paper's legend, the baseline last.
+                    lines.sort_by_key(|l| (l.dashed, layout.rank(l.members[0].0)));
+                    let title = t.map_or_else(String::new, |t| format!("obstacles {t}"));
+                    PanelRuns { title, lines }
+                })
+                .collect();
+            Figure {
+                suffix: k.join("-"),
+                panels,
+            }
+        })
+        .collect()
 }
 
 /// A figure's key in its title: ` (robot)`, nothing for a study of one figure.
@@ -220,11 +204,9 @@ fn file(dir: &Path, name: &str, suffix: &str) -> PathBuf {
 }
 
 /// The mean over seeds with its 95 % interval at each step every run has, as a [`Band`].
-pub(super) fn learning_band(study: &Study, members: &[&Finished], label: String) -> Result<Band> {
-    let curves = members
-        .iter()
-        .map(|m| study.run_dir(m.0).curve())
-        .collect::<Result<Vec<_>>>()?;
+pub(super) fn learning_band(curves: &RunCurves, members: &[&Finished], label: String) -> Band {
+    let curves: Vec<&Vec<(u64, f64)>> =
+        members.iter().filter_map(|m| curves.get(&m.0.id)).collect();
     let steps: Vec<u64> = curves
         .first()
         .map(|c| {
@@ -245,7 +227,7 @@ pub(super) fn learning_band(study: &Study, members: &[&Finished], label: String)
             (s, mean, lo, hi)
         })
         .collect();
-    Ok(Band { label, points })
+    Band { label, points }
 }
 
 /// Mean and its 95 % band (none below two values), clipped to [0, 1].
@@ -258,22 +240,26 @@ fn banded(v: &[f64]) -> (f64, f64, f64) {
 /// The learning-curve figures; returns (file, its bands in drawing order).
 pub(super) fn learning(
     study: &Study,
-    done: &[Finished],
+    figures: &[Figure],
+    curves: &RunCurves,
     dir: &Path,
 ) -> Result<Vec<(PathBuf, Vec<Band>)>> {
-    let layout = Layout::of(study);
     let mut out = Vec::new();
-    for (suffix, panels) in layout.arrange(done) {
+    for f in figures {
         let mut bands = Vec::new();
         let mut drawn = Vec::new();
-        for (title, lines) in panels {
+        for p in &f.panels {
             let mut ls = Vec::new();
-            for (label, color, dashed, members) in lines {
-                let b = learning_band(study, &members, format!("{label} (n={})", members.len()))?;
+            for l in &p.lines {
+                let b = learning_band(
+                    curves,
+                    &l.members,
+                    format!("{} (n={})", l.label, l.members.len()),
+                );
                 ls.push(Line {
                     label: b.label.clone(),
-                    color,
-                    dashed,
+                    color: l.color,
+                    dashed: l.dashed,
                     points: b
                         .points
                         .iter()
@@ -282,10 +268,13 @@ pub(super) fn learning(
                 });
                 bands.push(b);
             }
-            drawn.push(Panel { title, lines: ls });
+            drawn.push(Panel {
+                title: p.title.clone(),
+                lines: ls,
+            });
         }
-        let path = file(dir, "learning-curves", &suffix);
-        let what = figure_key(&suffix);
+        let path = file(dir, "learning-curves", &f.suffix);
+        let what = figure_key(&f.suffix);
         plot::panels(
             &path,
             &Panels {
@@ -304,26 +293,28 @@ pub(super) fn learning(
 }
 
 /// The noise figures, one per evaluation (and figure key).
-pub(super) fn noise(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec<PathBuf>> {
-    let layout = Layout::of(study);
+pub(super) fn noise(study: &Study, figures: &[Figure], dir: &Path) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for n in &study.noise {
-        for (suffix, panels) in layout.arrange(done) {
-            let drawn: Vec<Panel> = panels
-                .into_iter()
-                .map(|(title, lines)| Panel {
-                    title,
-                    lines: lines
-                        .into_iter()
-                        .map(|(label, color, dashed, members)| Line {
-                            label: format!("{label} (n={})", members.len()),
-                            color,
-                            dashed,
+        for f in figures {
+            let drawn: Vec<Panel> = f
+                .panels
+                .iter()
+                .map(|p| Panel {
+                    title: p.title.clone(),
+                    lines: p
+                        .lines
+                        .iter()
+                        .map(|l| Line {
+                            label: format!("{} (n={})", l.label, l.members.len()),
+                            color: l.color,
+                            dashed: l.dashed,
                             points: n
                                 .values
                                 .iter()
                                 .map(|&v| {
-                                    let at: Vec<f64> = members
+                                    let at: Vec<f64> = l
+                                        .members
                                         .iter()
                                         .filter_map(|m| {
                                             m.1.noise
@@ -342,7 +333,7 @@ pub(super) fn noise(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec<
                 })
                 .collect();
             let name = format!("noise-{}", n.kind.name());
-            let path = file(dir, &name, &suffix);
+            let path = file(dir, &name, &f.suffix);
             plot::panels(
                 &path,
                 &Panels {
@@ -364,31 +355,31 @@ pub(super) fn noise(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec<
 
 /// `final-success[-<key>].png`: every configuration's final success, mean ± 95 % interval
 /// and its seeds, in the learning curves' panels.
-pub(super) fn finals(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec<PathBuf>> {
-    let layout = Layout::of(study);
+pub(super) fn finals(study: &Study, figures: &[Figure], dir: &Path) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
-    for (suffix, panels) in layout.arrange(done) {
-        let drawn: Vec<(String, Vec<Scores>)> = panels
-            .into_iter()
-            .map(|(title, lines)| {
-                let groups = lines
-                    .into_iter()
-                    .map(|(label, color, _, members)| {
-                        let values: Vec<f64> =
-                            members.iter().map(|m| m.1.final_eval.success).collect();
+    for f in figures {
+        let drawn: Vec<(String, Vec<Scores>)> = f
+            .panels
+            .iter()
+            .map(|p| {
+                let groups = p
+                    .lines
+                    .iter()
+                    .map(|l| {
+                        let values = finals_of(l);
                         Scores {
-                            label: label.replace(" (random box)", ""),
-                            color,
+                            label: short(&l.label),
+                            color: l.color,
                             interval: banded(&values),
                             values,
                         }
                     })
                     .collect();
-                (title, groups)
+                (p.title.clone(), groups)
             })
             .collect();
-        let path = file(dir, "final-success", &suffix);
-        let what = figure_key(&suffix);
+        let path = file(dir, "final-success", &f.suffix);
+        let what = figure_key(&f.suffix);
         plot::intervals(
             &path,
             &format!(
@@ -403,13 +394,22 @@ pub(super) fn finals(study: &Study, done: &[Finished], dir: &Path) -> Result<Vec
     Ok(out)
 }
 
+/// A line's final validation successes, one per run.
+fn finals_of(l: &LineRuns) -> Vec<f64> {
+    l.members.iter().map(|m| m.1.final_eval.success).collect()
+}
+
+/// A line's label where a column is narrow: the baseline without its explanation.
+fn short(label: &str) -> String {
+    label.replace(" (random box)", "")
+}
+
 /// `final-boxes.png` when the study is one figure of one panel: a box per line.
-pub(super) fn boxes(study: &Study, done: &[Finished], dir: &Path) -> Result<Option<PathBuf>> {
-    let mut figures = Layout::of(study).arrange(done);
-    let (Some((_, mut panels)), true) = (figures.pop(), figures.is_empty()) else {
+pub(super) fn boxes(study: &Study, figures: &[Figure], dir: &Path) -> Result<Option<PathBuf>> {
+    let [f] = figures else {
         return Ok(None);
     };
-    let (Some((_, lines)), true) = (panels.pop(), panels.is_empty()) else {
+    let [p] = f.panels.as_slice() else {
         return Ok(None);
     };
     let path = dir.join("final-boxes.png");
@@ -418,12 +418,10 @@ pub(super) fn boxes(study: &Study, done: &[Finished], dir: &Path) -> Result<Opti
         &Boxes {
             title: format!("{}: final validation success after training", study.name),
             y_label: "success ratio (validation set)".into(),
-            groups: lines
-                .into_iter()
-                .map(|(label, color, _, members)| {
-                    let v = members.iter().map(|m| m.1.final_eval.success).collect();
-                    (label.replace(" (random box)", ""), color, v)
-                })
+            groups: p
+                .lines
+                .iter()
+                .map(|l| (short(&l.label), l.color, finals_of(l)))
                 .collect(),
         },
     )?;

@@ -373,6 +373,21 @@ impl Study {
                 .all(|(p, (k, v))| p.kind == k && p.value == v)
     }
 
+    /// The values of the axis `name` that the runs hold, in grid order, without `-` (a run
+    /// whose environment does not use it); empty for an axis the study lacks.
+    pub fn levels(&self, name: &str) -> Vec<String> {
+        let Some(i) = self.axes.iter().position(|a| a == name) else {
+            return Vec::new();
+        };
+        let mut v: Vec<String> = Vec::new();
+        for r in &self.runs {
+            if r.labels[i] != "-" && !v.contains(&r.labels[i]) {
+                v.push(r.labels[i].clone());
+            }
+        }
+        v
+    }
+
     /// The runs whose label on each filtered axis is one of its values, in grid order. An axis
     /// or a value the grid lacks is an error (a typo would otherwise select nothing).
     pub fn select(&self, filter: &[(String, Vec<String>)]) -> Result<Vec<&Run>> {

@@ -4,8 +4,9 @@
 //! (`report/ranking.{md,csv}`). The values are the learning curve's validations at exactly
 //! those steps, the same 2000 scenarios as the final evaluation.
 
+use super::figures::RunCurves;
 use super::table::{csv_field, csv_number, mean_ci_text, put};
-use super::{Outcome, Run, Study};
+use super::{Outcome, Run};
 use crate::stats::MeanCi;
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -17,25 +18,22 @@ pub const BUDGETS: [u64; 5] = [1_000_000, 2_000_000, 5_000_000, 10_000_000, 20_0
 /// Writes `ranking.md` and `ranking.csv` for `configs` (label, finished runs) when at least two
 /// budgets were reached by every run; returns the files written.
 pub(super) fn write(
-    study: &Study,
+    curves: &RunCurves,
     configs: &[(String, Vec<&(&Run, Outcome)>)],
     dir: &Path,
 ) -> Result<Vec<PathBuf>> {
     let mut at: Vec<Vec<MeanCi>> = Vec::new();
     let mut reached: Vec<u64> = BUDGETS.to_vec();
-    let mut curves = Vec::new();
+    let mut per_config = Vec::new();
     for (_, members) in configs {
-        let c = members
-            .iter()
-            .map(|m| study.run_dir(m.0).curve())
-            .collect::<Result<Vec<_>>>()?;
+        let c: Vec<&Vec<(u64, f64)>> = members.iter().filter_map(|m| curves.get(&m.0.id)).collect();
         reached.retain(|b| c.iter().all(|curve| curve.iter().any(|p| p.0 == *b)));
-        curves.push(c);
+        per_config.push(c);
     }
     if reached.len() < 2 || configs.len() < 2 {
         return Ok(Vec::new());
     }
-    for c in &curves {
+    for c in &per_config {
         at.push(
             reached
                 .iter()

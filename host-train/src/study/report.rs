@@ -211,10 +211,8 @@ pub fn write(study: &Study) -> Result<Written> {
     };
 
     // Tables: per configuration, then per axis.
-    let configs: Vec<Row> = group(&done, config_of)
-        .into_iter()
-        .map(|(k, v)| row(k, &v))
-        .collect();
+    let by_config = group(&done, config_of);
+    let configs: Vec<Row> = by_config.iter().map(|(k, v)| row(k.clone(), v)).collect();
     files.extend(table_files(&dir, "configs", &config_axes, &configs)?);
     for (i, axis) in study.axes.iter().enumerate() {
         if Some(i) == seed_axis {
@@ -231,8 +229,10 @@ pub fn write(study: &Study) -> Result<Written> {
     // Figures: the paper's layout (super::figures); beyond 8 configurations also one banded
     // figure per axis, over all the runs of each of its values.
     const MAX_BANDS: usize = 8;
+    let curves = super::figures::curves(study, &done)?;
+    let arranged = super::figures::arrange(study, &done);
     let mut figures = Vec::new();
-    for (path, bands) in super::figures::learning(study, &done, &dir)? {
+    for (path, bands) in super::figures::learning(study, &arranged, &curves, &dir)? {
         files.push(path.clone());
         figures.push(Curves { path, bands });
     }
@@ -253,7 +253,7 @@ pub fn write(study: &Study) -> Result<Written> {
                     _ => value.concat(),
                 };
                 let label = format!("{name} (n={})", members.len());
-                by.push(super::figures::learning_band(study, &members, label)?);
+                by.push(super::figures::learning_band(&curves, &members, label));
             }
             let stem = axis.replace('.', "-");
             let title = format!(
@@ -266,13 +266,9 @@ pub fn write(study: &Study) -> Result<Written> {
             figures.push(Curves { path, bands: by });
         }
     }
-    let configs_done: Vec<(String, Vec<&Finished>)> = group(&done, config_of)
-        .into_iter()
-        .map(|(k, v)| (label_of(&k), v))
-        .collect();
-    files.extend(super::figures::finals(study, &done, &dir)?);
-    files.extend(super::figures::boxes(study, &done, &dir)?);
-    files.extend(super::figures::noise(study, &done, &dir)?);
+    files.extend(super::figures::finals(study, &arranged, &dir)?);
+    files.extend(super::figures::boxes(study, &arranged, &dir)?);
+    files.extend(super::figures::noise(study, &arranged, &dir)?);
 
     // The index.
     // The study file relative to this report, so that the link holds wherever the tree is.
@@ -295,7 +291,11 @@ pub fn write(study: &Study) -> Result<Written> {
     }
     md += "## Final validation success per configuration (mean ± 95 % CI over seeds)\n\n";
     md += &std::fs::read_to_string(dir.join("configs.md"))?;
-    let ranking = super::ranking::write(study, &configs_done, &dir)?;
+    let labelled: Vec<(String, Vec<&Finished>)> = by_config
+        .into_iter()
+        .map(|(k, v)| (label_of(&k), v))
+        .collect();
+    let ranking = super::ranking::write(&curves, &labelled, &dir)?;
     if let Some(m) = ranking.first() {
         md += "\n## The ranking at each budget\n\n";
         md += &std::fs::read_to_string(m)?;

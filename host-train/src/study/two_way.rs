@@ -32,17 +32,7 @@ pub(super) fn write(study: &Study, done: &[(&Run, Outcome)], dir: &Path) -> Resu
         .filter(|&i| i != ia && i != ib && Some(i) != env && study.axes[i] != "seed")
         .collect();
     // Levels in grid order, scenario runs only (a baseline run has no distribution or ratio).
-    let levels = |i: usize| -> Vec<String> {
-        let mut v: Vec<String> = Vec::new();
-        for r in &study.runs {
-            let l = &r.labels[i];
-            if l != "-" && !v.contains(l) {
-                v.push(l.clone());
-            }
-        }
-        v
-    };
-    let (la, lb) = (levels(ia), levels(ib));
+    let (la, lb) = (study.levels(A), study.levels(B));
     if la.len() < 2 || lb.len() < 2 {
         return Ok(Vec::new());
     }

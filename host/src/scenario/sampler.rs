@@ -162,6 +162,19 @@ impl CrDistribution {
         }
     }
 
+    /// The distribution's own mean CR on a grid of `cells`: Σ w_k · k/cells / Σ w_k over its
+    /// [`weights`](Self::weights) (the nominal mean, before any renormalisation over a pool's
+    /// empty levels).
+    pub fn mean_cr(&self, cells: u32) -> Result<f64, SamplerError> {
+        let w = self.weights(cells)?;
+        let total: f64 = w.iter().sum();
+        Ok(w.iter()
+            .enumerate()
+            .map(|(k, wk)| wk * k as f64 / f64::from(cells.max(1)))
+            .sum::<f64>()
+            / total)
+    }
+
     /// Weights indexed by hits = 0..=cells (0 at hits 0 and cells for the named ones). A custom
     /// list must have cells − 1 entries.
     pub fn weights(&self, cells: u32) -> Result<Vec<f64>, SamplerError> {
