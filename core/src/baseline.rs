@@ -98,6 +98,9 @@ pub struct BoxTransition {
     pub reward: f32,
     /// Whether the agent overlapped an obstacle during the step.
     pub overlapped: bool,
+    /// Least centre distance to any obstacle over the step's plant steps, m (∞ without
+    /// obstacles).
+    pub nearest_distance: f32,
     /// Whether the episode reached its length (a truncation, never terminal).
     pub truncated: bool,
 }
@@ -151,6 +154,15 @@ impl<D: Dynamics> BoxEpisode<D> {
         &self.obstacles
     }
 
+    /// Centre distance from the agent to the nearest obstacle now, m (∞ without obstacles).
+    pub fn nearest_distance(&self) -> f32 {
+        let (x, y) = (self.agent.pose.x, self.agent.pose.y);
+        self.obstacles
+            .iter()
+            .map(|o| o.distance_to(x, y))
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// The current observation.
     pub fn observation(&self) -> Result<Observation, Error> {
         Observation::build(self.model.preset(), &self.agent, &self.obstacles)
@@ -164,6 +176,7 @@ impl<D: Dynamics> BoxEpisode<D> {
         let p = *self.model.preset();
         let input = self.model.input(action);
         let mut overlapped = false;
+        let mut nearest = f32::INFINITY;
         for _ in 0..p.sim_steps_per_action.max(1) {
             self.agent = self.model.step(&self.agent, &input);
             if !self.agent.is_finite() {
@@ -175,6 +188,7 @@ impl<D: Dynamics> BoxEpisode<D> {
                 *o = self.rules.wrap(&o.advanced(p.dt), x, y);
                 overlapped |= BoxRules::overlaps(o, x, y, &p);
             }
+            nearest = nearest.min(self.nearest_distance());
         }
         self.actions_taken += 1;
         Ok(BoxTransition {
@@ -185,6 +199,7 @@ impl<D: Dynamics> BoxEpisode<D> {
                 self.rules.clear_reward
             },
             overlapped,
+            nearest_distance: nearest,
             truncated: self.actions_taken >= self.rules.episode_actions,
         })
     }

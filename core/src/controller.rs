@@ -37,6 +37,25 @@ pub trait Sensing {
     fn perturb(&mut self, values: &mut [f32], own_len: usize, occupied: &[bool; SLOTS]);
 }
 
+/// What [`Controller::sensed_action`] decided, and from what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensed {
+    /// The normalised action.
+    pub action: Action,
+    /// The obstacles as the sensor measured them.
+    pub measured: Vec<Obstacle, MAX_OBSTACLES>,
+    input: [f32; MAX_LEN],
+    input_len: usize,
+}
+
+impl Sensed {
+    /// The policy's input: the observation of the measured obstacles after the sensor's
+    /// perturbation (without noise, `Observation::build` of the true state).
+    pub fn input(&self) -> &[f32] {
+        self.input.get(..self.input_len).unwrap_or(&self.input)
+    }
+}
+
 /// A policy bound to a dynamics model.
 #[derive(Debug, Clone)]
 pub struct Controller<P, D> {
@@ -76,14 +95,14 @@ impl<P: Policy, D: Dynamics> Controller<P, D> {
 
     /// The action for `own` among the true obstacles `truth` as `sensing` reports them: measure,
     /// build the observation ([`Observation::build_with_slots`], the function behind
-    /// [`Controller::action`]), let `sensing` perturb it, act. Returns the action and what was
-    /// measured.
+    /// [`Controller::action`]), let `sensing` perturb it, act. Returns the action, what was
+    /// measured and what the policy saw.
     pub fn sensed_action(
         &self,
         own: &State,
         truth: &[Obstacle],
         sensing: &mut impl Sensing,
-    ) -> Result<(Action, Vec<Obstacle, MAX_OBSTACLES>), Error> {
+    ) -> Result<Sensed, Error> {
         let measured = sensing.measure(truth);
         let (obs, slots) = Observation::build_with_slots(self.model.preset(), own, &measured)?;
         let mut values = [0.0f32; MAX_LEN];
@@ -92,7 +111,12 @@ impl<P: Policy, D: Dynamics> Controller<P, D> {
         head.copy_from_slice(obs.as_slice());
         let own_len = n.saturating_sub(SLOTS * SLOT_LEN);
         sensing.perturb(head, own_len, &slots.map(|s| s.is_some()));
-        Ok((self.policy.act(head)?, measured))
+        Ok(Sensed {
+            action: self.policy.act(head)?,
+            measured,
+            input: values,
+            input_len: n,
+        })
     }
 
     /// The physical command for `own` among the measured `obstacles`: the call made each control

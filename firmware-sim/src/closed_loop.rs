@@ -48,6 +48,9 @@ pub struct ControlStep<'a> {
     pub obstacles: &'a [Obstacle],
     /// What the controller received of them (after dropout and additive noise).
     pub measured: &'a [Obstacle],
+    /// The observation the policy acted on (after the multiplicative noise); empty on the final
+    /// call after the end.
+    pub input: &'a [f32],
     /// The action held for the next control period; `None` on the final call after the end.
     pub action: Option<Action>,
 }
@@ -84,13 +87,15 @@ pub fn run<P: Policy, D: Dynamics + Clone>(
     loop {
         let agent = *episode.agent();
         let truth = episode.obstacles();
-        let (action, measured) = controller.sensed_action(&agent, &truth, &mut sensor)?;
+        let sensed = controller.sensed_action(&agent, &truth, &mut sensor)?;
+        let action = sensed.action;
         visit(&ControlStep {
             step,
             time: episode.time(),
             agent: &agent,
             obstacles: &truth,
-            measured: &measured,
+            measured: &sensed.measured,
+            input: sensed.input(),
             action: Some(action),
         });
         let transition = episode.step(action)?;
@@ -103,6 +108,7 @@ pub fn run<P: Policy, D: Dynamics + Clone>(
                 agent: episode.agent(),
                 obstacles: &end,
                 measured: &end,
+                input: &[],
                 action: None,
             });
             return Ok(RunResult {

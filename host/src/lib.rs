@@ -10,6 +10,8 @@
 //! - [`scenario`]: the generator, pool files, the CR-targeted sampler, validation sets, JSON Lines
 //!   and the authors' plain-text layout; [`scenario::set::ScenarioSet`], the one loader of a
 //!   scenario file that every evaluation reads (both CLIs, training's validation, studies).
+//! - [`env`]: the reinforcement-learning environment (reset/step over a pool's CR scenarios or
+//!   the baseline box) that veer-train trains in and the Python package wraps.
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
 //! - [`output`]: writing output files atomically, and standard output.
 //! - [`lock`]: one writer per run directory, study directory or pool.
@@ -20,6 +22,7 @@
 #![deny(unsafe_code)]
 
 pub mod cli;
+pub mod env;
 pub mod eval;
 pub mod lock;
 pub mod model;

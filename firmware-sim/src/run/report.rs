@@ -1,6 +1,7 @@
 //! What a run reports: the summary, the per-scenario table and CSV, traces.
 
 use super::*;
+use veer_core::observation::MAX_LEN;
 use veer_core::obstacle::Obstacle;
 
 /// The summary of `results` of `set` (same order): overall, per N_obst, per CR bin.
@@ -86,6 +87,9 @@ impl TraceFormat {
                         }
                     }
                 }
+                for k in 1..=MAX_LEN {
+                    let _ = write!(h, ",in{k}");
+                }
                 h.push('\n');
                 h
             }
@@ -117,6 +121,14 @@ impl TraceFormat {
                         }
                     }
                 }
+                for k in 0..MAX_LEN {
+                    match s.input.get(k) {
+                        Some(x) => {
+                            let _ = write!(out, ",{x}");
+                        }
+                        None => out.push(','),
+                    }
+                }
                 out.push('\n');
             }
             TraceFormat::Jsonl => {
@@ -145,6 +157,7 @@ impl TraceFormat {
                     action: s.action.map(|act| [act.au(), act.ar()]),
                     obstacles: obstacles(s.obstacles),
                     measured: obstacles(s.measured),
+                    input: s.action.map(|_| s.input),
                 };
                 // Plain data of finite f32s: serialising cannot fail.
                 if let Ok(json) = serde_json::to_string(&line) {
@@ -158,7 +171,7 @@ impl TraceFormat {
 
 /// One line of a JSON Lines trace (serde_json writes it; field order as declared).
 #[derive(serde::Serialize)]
-struct TraceLine {
+struct TraceLine<'a> {
     scenario: usize,
     step: u32,
     t: f32,
@@ -167,6 +180,8 @@ struct TraceLine {
     action: Option<[f32; 2]>,
     obstacles: Vec<TraceObstacle>,
     measured: Vec<TraceObstacle>,
+    /// The observation the policy acted on; `null` on the final line.
+    input: Option<&'a [f32]>,
 }
 
 #[derive(serde::Serialize)]

@@ -16,7 +16,6 @@ mod checkpoint;
 mod env;
 
 use self::checkpoint::{Checkpoint, LoopState};
-use self::env::Env;
 use crate::config::{self, EnvKind, TrainConfig};
 #[cfg(feature = "onnx")]
 use crate::export::onnx;
@@ -100,7 +99,7 @@ fn run<D: Dynamics + Clone + Sync>(
     )?;
     // The environment's streams come from a seed of their own, so that they never coincide with
     // TD3's (seeded with the run seed itself).
-    let mut env = Env::new(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
+    let mut env = env::open(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
     let resuming = resumed.is_some();
     let (mut td3, mut p) = learner(&model, cfg, resumed, threads)?;
     // Only now, with every input checked, does the run directory get its files: a run that
@@ -122,12 +121,13 @@ fn run<D: Dynamics + Clone + Sync>(
     let mut next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
     let mut interrupted = false;
     'episodes: while p.step < cfg.steps {
-        let mut obs = env.reset(p.episodes)?;
+        let mut obs = env.reset(p.episodes)?.as_slice().to_vec();
         loop {
             td3.set_quantization_aware(cfg.qat_from.is_some_and(|s| p.step >= s));
             let a = td3.explore(&obs);
             let st = env.step(a)?;
-            td3.store(&obs, a, st.reward, &st.obs, st.terminal);
+            let next = st.observation.as_slice();
+            td3.store(&obs, a, st.reward, next, st.terminal);
             // One update per step after the warm-up (SPEC §8), as in Fujimoto's code.
             if td3.warmed_up() {
                 for _ in 0..cfg.td3.updates_per_step {
@@ -166,7 +166,7 @@ fn run<D: Dynamics + Clone + Sync>(
             if p.step >= cfg.steps {
                 break 'episodes;
             }
-            obs = st.obs;
+            obs = next.to_vec();
         }
         if stop.load(Ordering::SeqCst) {
             interrupted = true;

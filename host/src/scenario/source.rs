@@ -58,9 +58,20 @@ impl PoolSampler {
         })
     }
 
+    /// The CR grid's cells (CR = hits / cells).
+    pub fn cells(&self) -> u32 {
+        self.sampler.index().cells()
+    }
+
     /// Episode `e`'s draw and its scenario (validated by veer-core).
     pub fn scenario(&self, e: u64) -> Result<(Draw, Scenario), FormatError> {
-        let d = self.sampler.draw_at(self.seed, e);
+        self.scenario_at(self.seed, e)
+    }
+
+    /// Episode `e`'s draw and scenario under another `seed`: one pool and index shared by
+    /// environments of different seeds (`crate::env`).
+    pub fn scenario_at(&self, seed: u64, e: u64) -> Result<(Draw, Scenario), FormatError> {
+        let d = self.sampler.draw_at(seed, e);
         let scenario =
             self.pool
                 .record(d.index)?
