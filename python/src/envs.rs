@@ -202,7 +202,7 @@ fn info_dict<'py>(py: Python<'py>, out: &Out) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("cr", (!out.info.cr.is_nan()).then_some(out.info.cr))?;
     d.set_item("n_obst", out.info.n_obst)?;
     d.set_item("outcome", outcome_name(out.info.outcome))?;
-    d.set_item("episode", out.episode)?;
+    d.set_item("episode_index", out.episode)?;
     Ok(d)
 }
 
@@ -381,7 +381,7 @@ fn batch<'py>(
     let n_obst: Array1<i64> = outs.iter().map(|(o, _)| i64::from(o.info.n_obst)).collect();
     d.set_item("n_obst", n_obst.into_pyarray(py))?;
     let episode: Array1<u64> = outs.iter().map(|(o, _)| o.episode).collect();
-    d.set_item("episode", episode.into_pyarray(py))?;
+    d.set_item("episode_index", episode.into_pyarray(py))?;
     d.set_item("reset", flags(|(_, r)| *r))?;
     // Gymnasium's vector info convention: `_key` marks the copies a value is for (all here).
     let all = flags(|_| true);
@@ -390,7 +390,7 @@ fn batch<'py>(
         "min_distance",
         "cr",
         "n_obst",
-        "episode",
+        "episode_index",
         "reset",
     ] {
         d.set_item(format!("_{key}"), all.clone())?;

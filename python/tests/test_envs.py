@@ -87,6 +87,8 @@ def test_a_seed_fixes_every_episode(pools):
     same(play(env, seed=5, episode=1)[0], second)
     assert info0["cr"] * 121 == pytest.approx(round(info0["cr"] * 121), abs=1e-4)
     assert info0["n_obst"] in (1, 2, 3)
+    # `episode` belongs to Gymnasium's and SB3's episode statistics (a dict they add at the end).
+    assert info0["episode_index"] == 0 and "episode" not in info0
     other, _ = play(env, seed=6)
     assert not all(np.array_equal(a if isinstance(a, np.ndarray) else a[0],
                                   b if isinstance(b, np.ndarray) else b[0])

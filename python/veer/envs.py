@@ -42,7 +42,7 @@ class VeerEnv(gym.Env):
     """One veer environment: observation ``Box(-10, 10, (len,), float32)`` (len 20, 21 for the
     ship), action ``Box(-1, 1, (2,), float32)``, the paper's reward; ``info`` holds
     ``collision``, ``min_distance`` (m), ``cr`` (None for the box), ``n_obst``, ``outcome`` and
-    ``episode``.
+    ``episode_index``.
 
     ``reset(seed=s)`` starts episode 0 of seed s, and each later ``reset()`` the next episode:
     episode e of seed s is always the same scenario. ``reset(options={"episode": e})`` plays
