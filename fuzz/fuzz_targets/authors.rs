@@ -18,8 +18,10 @@ fuzz_target!(|data: &[u8]| {
     let grid = Grid::new(3, 3).expect("a 3 x 3 grid");
     let model = ModelKind::PointMass;
     if let Ok(imp) = parse(Path::new("fuzz"), &texts, model, grid, RiskProfile::Authors) {
-        // One scenario a non-blank line of U0, each valid, its CR within the grid.
-        let lines = texts[0].lines().filter(|l| !l.trim().is_empty()).count();
+        // One scenario a non-blank line of U0 (after a leading byte-order mark), each valid,
+        // its CR within the grid.
+        let u0 = texts[0].strip_prefix('\u{feff}').unwrap_or(texts[0]);
+        let lines = u0.lines().filter(|l| !l.trim().is_empty()).count();
         assert_eq!(imp.records.len(), lines);
         assert_eq!(imp.agreement.scenarios, lines);
         for r in &imp.records {

@@ -765,3 +765,47 @@ fn standard_output_is_written_in_place() {
     }
     assert!(!dir.path().join("-").exists());
 }
+
+/// Issue 29 I: an authors-layout import's closing line counts the scenarios whose stored CR
+/// differs from veer's, as its agreement line does (it said "0 CR disagreements" after "exact
+/// 0.0 %").
+#[test]
+fn an_authors_import_counts_its_cr_disagreements() {
+    let dir = tempfile::tempdir().unwrap();
+    let layout = dir.path().join("authors");
+    std::fs::create_dir(&layout).unwrap();
+    // Two point-mass scenarios with one obstacle 280 m away and receding, so no maneuver
+    // collides (CR 0): the files claim CR 0.5 for the first, 0 for the second.
+    let files = [
+        "1.5\n1.2\n",
+        "0\n0\n",
+        "200\n200\n",
+        "200\n200\n",
+        "1\n1\n",
+        "1\n1\n",
+        "0.5\n0\n",
+    ];
+    for (name, text) in veer_host::scenario::authors::FILES.iter().zip(files) {
+        std::fs::write(layout.join(name), text).unwrap();
+    }
+    let out_file = dir.path().join("a.val");
+    let args = [
+        "scenarios",
+        "import",
+        layout.to_str().unwrap(),
+        "--model",
+        "point-mass",
+        "--out",
+        out_file.to_str().unwrap(),
+    ];
+    let out = run(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stdout.contains("exact 50.0 %"), "{stdout}");
+    assert!(stderr.contains("(1 CR disagreements)"), "{stdout}{stderr}");
+}

@@ -173,3 +173,82 @@ fn files_named_as_published_with_txt_import_the_same() {
         .to_string();
     assert!(e.contains("no file U0 or U0.txt"), "{e}");
 }
+
+/// Issue 29 I: blank lines, a byte-order mark and values beyond f32 are read as a spreadsheet
+/// export writes them, and errors name the line of the file they are on.
+#[test]
+fn blank_lines_bom_and_huge_values_are_reported_by_their_own_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = [
+        "1.5\n1.2\n",
+        "0\n0\n",
+        "1\n2\n",
+        "1\n2\n",
+        "1\n1\n",
+        "1\n1\n",
+        "0.1\n0.2\n",
+    ];
+    write_files(dir.path(), good);
+    let plain = import(dir.path(), RiskProfile::Authors).unwrap();
+    // The same scenarios with a BOM before U0's first line and blank lines in CR.
+    write_files(
+        dir.path(),
+        [
+            "\u{feff}1.5\n1.2\n",
+            good[1],
+            good[2],
+            good[3],
+            good[4],
+            good[5],
+            "\n\n0.1\n\n0.2\n",
+        ],
+    );
+    let spaced = import(dir.path(), RiskProfile::Authors).unwrap();
+    assert_eq!(spaced.records, plain.records);
+    assert_eq!(spaced.stored_hits, plain.stored_hits);
+    // CR's second scenario is on line 5 of CR: the error says so, not "line 2".
+    write_files(
+        dir.path(),
+        [
+            good[0],
+            good[1],
+            good[2],
+            good[3],
+            good[4],
+            good[5],
+            "\n\n0.1\n\n1.5\n",
+        ],
+    );
+    let e = import(dir.path(), RiskProfile::Authors).unwrap_err();
+    assert!(
+        matches!(&e, AuthorsError::Line { line: 5, path, .. } if path.ends_with("CR")),
+        "{e}"
+    );
+    // 1e308 is a finite number, only not an f32 one.
+    write_files(
+        dir.path(),
+        [
+            good[0],
+            good[1],
+            "1\n1e308\n",
+            good[3],
+            good[4],
+            good[5],
+            good[6],
+        ],
+    );
+    let e = import(dir.path(), RiskProfile::Authors).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("beyond the range of f32"), "{msg}");
+    assert!(matches!(e, AuthorsError::Line { line: 2, .. }), "{msg}");
+    write_files(
+        dir.path(),
+        [
+            good[0], good[1], "1\nabc\n", good[3], good[4], good[5], good[6],
+        ],
+    );
+    let msg = import(dir.path(), RiskProfile::Authors)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("`abc` is not a number"), "{msg}");
+}

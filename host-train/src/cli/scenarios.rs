@@ -321,19 +321,25 @@ pub(super) fn upgrade(a: Upgrade) -> Result<()> {
 pub(super) fn import(a: Import) -> Result<()> {
     refuse_same_file(&a.out, [a.file.as_path()])?;
     let profile = a.profile.profile;
-    let imp = if a.file.is_dir() {
+    // Scenarios whose stored CR is not veer's: the authors' layout counts them in its agreement,
+    // JSON Lines warns once per scenario.
+    let (imp, disagreements) = if a.file.is_dir() {
         let model = a
             .model
             .context("an authors-layout directory needs --model (its files name none)")?;
         let imp = veer_host::scenario::authors::import(&a.file, model, a.grid, profile)?;
         outln!("{} (profile {})", imp.agreement.summary(), profile.name());
-        jsonl::Imported {
+        let disagreements = imp.agreement.scenarios - imp.agreement.exact;
+        let imported = jsonl::Imported {
             model,
             records: imp.records,
             warnings: Vec::new(),
-        }
+        };
+        (imported, disagreements)
     } else {
-        jsonl::import(&a.file, a.grid, a.model, profile)?
+        let imp = jsonl::import(&a.file, a.grid, a.model, profile)?;
+        let n = imp.warnings.len();
+        (imp, n)
     };
     const SHOWN: usize = 10;
     for w in imp.warnings.iter().take(SHOWN) {
@@ -358,7 +364,7 @@ pub(super) fn import(a: Import) -> Result<()> {
         a.out.display(),
         imp.records.len(),
         imp.model,
-        imp.warnings.len()
+        disagreements
     );
     Ok(())
 }

@@ -113,20 +113,41 @@ pub struct AuthorsImport {
 }
 
 fn numbers(path: &Path, line: usize, text: &str) -> Result<Vec<f32>, AuthorsError> {
+    let bad = |message: String| AuthorsError::Line {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
     text.split(',')
         .map(str::trim)
         .filter(|t| !t.is_empty())
-        .map(|t| {
-            t.parse::<f32>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| AuthorsError::Line {
-                    path: path.to_path_buf(),
-                    line,
-                    message: format!("`{t}` is not a finite number"),
-                })
+        .map(|t| match t.parse::<f64>() {
+            // Read as f64 first, so that a finite value beyond f32 is named as such.
+            Ok(v) if v.is_finite() => {
+                let narrow = v as f32;
+                if narrow.is_finite() {
+                    Ok(narrow)
+                } else {
+                    Err(bad(format!(
+                        "`{t}` is beyond the range of f32 (±3.4e38) that scenario files hold"
+                    )))
+                }
+            }
+            Ok(_) => Err(bad(format!("`{t}` is not a finite number"))),
+            Err(_) => Err(bad(format!("`{t}` is not a number"))),
         })
         .collect()
+}
+
+/// The non-blank lines of a file's `text` with their 1-based line numbers, a UTF-8 byte-order
+/// mark at the start skipped (spreadsheet exports write one).
+fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.strip_prefix('\u{feff}')
+        .unwrap_or(text)
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| (i + 1, l))
 }
 
 /// Reads the directory `dir` as `model`'s scenarios (module docs) and recomputes their CR on
@@ -197,14 +218,12 @@ fn parse_files(
     grid: Grid,
     profile: RiskProfile,
 ) -> Result<AuthorsImport, AuthorsError> {
-    let mut columns: Vec<Vec<Vec<f32>>> = Vec::with_capacity(FILES.len());
+    // Per file, per scenario: (the file's own line number, the values on it).
+    let mut columns: Vec<Vec<(usize, Vec<f32>)>> = Vec::with_capacity(FILES.len());
     for ((name, text), path) in FILES.into_iter().zip(texts).zip(paths) {
-        let rows = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| numbers(path, i + 1, l))
-            .collect::<Result<Vec<_>, _>>()?;
+        let rows = data_lines(text)
+            .map(|(line, l)| Ok((line, numbers(path, line, l)?)))
+            .collect::<Result<Vec<_>, AuthorsError>>()?;
         if let Some(first) = columns.first() {
             if rows.len() != first.len() {
                 return Err(AuthorsError::LineCount {
@@ -221,9 +240,10 @@ fn parse_files(
     if n == 0 {
         return Err(AuthorsError::Empty(dir.to_path_buf()));
     }
-    let bad = |file: usize, line: usize, message: String| AuthorsError::Line {
+    // An error in scenario i names file c and the line scenario i is on in that file.
+    let bad = |file: usize, i: usize, message: String| AuthorsError::Line {
         path: paths[file].clone(),
-        line,
+        line: columns[file][i].0,
         message,
     };
     let cells = grid.cells();
@@ -231,13 +251,17 @@ fn parse_files(
     let mut scenarios = Vec::with_capacity(n);
     let mut stored_hits = Vec::with_capacity(n);
     // Scenario i is line i of every file: the columns transposed into rows.
-    let rows = (0..n).map(|i| columns.iter().map(|c| c[i].as_slice()).collect::<Vec<_>>());
+    let rows = (0..n).map(|i| {
+        columns
+            .iter()
+            .map(|c| c[i].1.as_slice())
+            .collect::<Vec<_>>()
+    });
     for (i, row) in rows.enumerate() {
-        let line = i + 1;
         let one = |c: usize| -> Result<f32, AuthorsError> {
             match row[c] {
                 [v] => Ok(*v),
-                v => Err(bad(c, line, format!("{} values, expected one", v.len()))),
+                v => Err(bad(c, i, format!("{} values, expected one", v.len()))),
             }
         };
         let (u0, r0, cr) = (one(0)?, one(1)?, one(CR)?);
@@ -245,7 +269,7 @@ fn parse_files(
         if y.len() != x.len() || vx.len() != x.len() || vy.len() != x.len() {
             return Err(bad(
                 OBST_X0,
-                line,
+                i,
                 format!(
                     "obstacle counts differ across OBST_X0/Y0/VX0/VY0: {}/{}/{}/{}",
                     x.len(),
@@ -256,7 +280,7 @@ fn parse_files(
             ));
         }
         if !(0.0..=1.0).contains(&cr) {
-            return Err(bad(CR, line, format!("CR {cr} is not in [0, 1]")));
+            return Err(bad(CR, i, format!("CR {cr} is not in [0, 1]")));
         }
         let obstacles: Vec<Obstacle> = (0..x.len())
             .map(|k| {
@@ -275,7 +299,7 @@ fn parse_files(
             .collect();
         let agent = State::new(0.0, 0.0, 0.0, u0, 0.0, r0);
         let scenario =
-            Scenario::new(agent, &obstacles).map_err(|e| bad(OBST_X0, line, e.to_string()))?;
+            Scenario::new(agent, &obstacles).map_err(|e| bad(OBST_X0, i, e.to_string()))?;
         scenarios.push(scenario);
         stored_hits.push((f64::from(cr) * f64::from(cells)).round() as u32);
     }
