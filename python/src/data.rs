@@ -116,3 +116,50 @@ pub fn shipped_actor(kind: ModelKind, precision: &str) -> PyResult<ActorFile> {
     };
     ActorFile::from_bytes(Origin::Embedded(file), bytes.to_vec()).map_err(err)
 }
+
+/// The scenarios of a set as numpy arrays: the file at `path` (VEERSCEN or JSON Lines) or, by
+/// default, the shipped validation set of `model`. Keys: `u0`, `r0` (the agent's initial surge
+/// and yaw rate; it starts at the origin heading 0), `n_obst`, `hits` and `cr` (= hits / cells),
+/// and `obstacles` (n, 3, 4): x, y, heading ψ, speed per slot, zero past `n_obst`.
+#[pyfunction]
+#[pyo3(signature = (model = "point-mass", path = None, profile = "authors"))]
+pub fn load_scenarios<'py>(
+    py: Python<'py>,
+    model: &str,
+    path: Option<std::path::PathBuf>,
+    profile: &str,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    use numpy::ndarray::{Array1, Array3};
+    use numpy::IntoPyArray;
+    let set = scenario_set(
+        self::model(model)?,
+        path.as_deref(),
+        self::profile(profile)?,
+    )?;
+    let records = set.records();
+    let cells = set.cells() as f32;
+    let d = pyo3::types::PyDict::new(py);
+    let col = |f: fn(&veer_core::scenario_file::Record) -> f32| -> Array1<f32> {
+        records.iter().map(f).collect()
+    };
+    d.set_item("u0", col(|r| r.u0).into_pyarray(py))?;
+    d.set_item("r0", col(|r| r.r0).into_pyarray(py))?;
+    let n_obst: Array1<i64> = records.iter().map(|r| i64::from(r.n_obst)).collect();
+    d.set_item("n_obst", n_obst.into_pyarray(py))?;
+    let hits: Array1<i64> = records.iter().map(|r| i64::from(r.hits)).collect();
+    d.set_item("hits", hits.into_pyarray(py))?;
+    let cr: Array1<f32> = records.iter().map(|r| f32::from(r.hits) / cells).collect();
+    d.set_item("cr", cr.into_pyarray(py))?;
+    let mut obstacles = Array3::<f32>::zeros((records.len(), 3, 4));
+    for (i, r) in records.iter().enumerate() {
+        for (k, o) in r.obstacles.iter().enumerate().take(usize::from(r.n_obst)) {
+            for (j, v) in [o.x, o.y, o.psi, o.speed].into_iter().enumerate() {
+                obstacles[[i, k, j]] = v;
+            }
+        }
+    }
+    d.set_item("obstacles", obstacles.into_pyarray(py))?;
+    d.set_item("model", set.model().name())?;
+    d.set_item("source", set.path().display().to_string())?;
+    Ok(d)
+}

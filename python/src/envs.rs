@@ -206,9 +206,14 @@ fn info_dict<'py>(py: Python<'py>, out: &Out) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-fn action_of(a: &[f32]) -> PyResult<[f32; 2]> {
+/// An action from Python: two finite numbers. veer-core clamps ±inf into [−1, 1] as an
+/// actuator saturates; from a Python policy an infinite action is a bug worth a clear error.
+pub(crate) fn action_of(a: &[f32]) -> PyResult<[f32; 2]> {
     match a {
-        [au, ar] => Ok([*au, *ar]),
+        [au, ar] if au.is_finite() && ar.is_finite() => Ok([*au, *ar]),
+        [au, ar] => Err(err(format!(
+            "action (a_u, a_r) = ({au}, {ar}) is not finite"
+        ))),
         _ => Err(err(format!(
             "an action is 2 numbers (a_u, a_r), not {}",
             a.len()
@@ -565,7 +570,12 @@ impl VecEnv {
                 view.shape()
             )));
         }
-        let rows: Vec<[f32; 2]> = view.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+        let rows = view
+            .rows()
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| action_of(&[r[0], r[1]]).map_err(|e| err(format!("copy {i}: {e}"))))
+            .collect::<PyResult<Vec<[f32; 2]>>>()?;
         let outs = self.each(py, |i, env, e, end| {
             if *end {
                 *e = e.wrapping_add(1);

@@ -6,8 +6,8 @@
 //! - `evaluate_policy` plays every scenario of a set in lock-step under a Python callable:
 //!   one call per control step with the observations of the episodes still running, shape
 //!   (k, len), returning actions (k, 2). The episodes are veer-core's, stepped in Rust; an
-//!   action goes through `Action::new` (clamped into [−1, 1]², NaN refused) as in the closed
-//!   loop, and the summary is veer-sim's.
+//!   action goes through `Action::new` (clamped into [−1, 1]²) as in the closed loop, after
+//!   NaN and ±inf are refused, and the summary is veer-sim's.
 
 use crate::{data, err};
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
@@ -41,7 +41,7 @@ impl Actor {
     #[new]
     fn new(path: PathBuf) -> PyResult<Self> {
         Ok(Actor {
-            file: ActorFile::read(&path).map_err(err)?,
+            file: read_actor(&path)?,
         })
     }
 
@@ -127,6 +127,22 @@ impl Actor {
             self.model()
         )
     }
+}
+
+/// Reads an actor file; an ONNX file gets the command that converts it.
+fn read_actor(path: &std::path::Path) -> PyResult<ActorFile> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("onnx"))
+    {
+        return Err(err(format!(
+            "{}: ONNX actors are read by veer-train: `veer-train convert {} --model MODEL --out \
+             actor.veer`, then veer.Actor(\"actor.veer\")",
+            path.display(),
+            path.display()
+        )));
+    }
+    ActorFile::read(path).map_err(err)
 }
 
 /// An evaluation: overall, per N_obst and per CR bin (veer-host's `eval::Summary`).
@@ -238,7 +254,7 @@ fn actor_of(actor: Option<&Bound<'_, PyAny>>, model: Option<ModelKind>) -> PyRes
             let path: PathBuf = a.extract().map_err(|_| {
                 err("actor must be a veer.Actor, a path to a .veer or .q8 file, or None")
             })?;
-            ActorFile::read(&path).map_err(err)
+            read_actor(&path)
         }
     }
 }
@@ -358,7 +374,9 @@ fn lockstep<D: Dynamics + Clone>(
         steps = steps.saturating_add(1);
         let mut still = Vec::with_capacity(running.len());
         for (j, &i) in running.iter().enumerate() {
-            let step = Action::new(a[[j, 0]], a[[j, 1]])
+            let [au, ar] = crate::envs::action_of(&[a[[j, 0]], a[[j, 1]]])
+                .map_err(|e| err(format!("scenario {i}: {e}")))?;
+            let step = Action::new(au, ar)
                 .and_then(|action| episodes[i].step(action))
                 .map_err(|e| err(format!("scenario {i}: {e}")))?;
             match step.outcome {

@@ -9,7 +9,8 @@
 //!   released, on rayon's threads).
 //! - [`eval`]: `Actor` (`.veer` / `.q8` files), `evaluate_actor`, `evaluate_policy` (a Python
 //!   callable on batches of observations) and their `Summary`.
-//! - [`data`]: the validation sets and actors shipped in `data/`, embedded at build time.
+//! - [`data`]: the validation sets and actors shipped in `data/`, embedded at build time, and
+//!   `load_scenarios` (a set as numpy arrays).
 //! - [`pools`]: `build_pool`, veer-host's pool builder.
 
 use pyo3::prelude::*;
@@ -45,5 +46,6 @@ fn _veer(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(eval::evaluate_policy, m)?)?;
     m.add_function(wrap_pyfunction!(pools::build_pool, m)?)?;
     m.add_function(wrap_pyfunction!(pools::pool_info, m)?)?;
+    m.add_function(wrap_pyfunction!(data::load_scenarios, m)?)?;
     Ok(())
 }

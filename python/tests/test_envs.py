@@ -6,6 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import veer
+from conftest import REPO
 
 IDS = {
     "veer/PointMass-v0": ("point-mass", "scenarios"),
@@ -123,6 +124,9 @@ def test_bad_input_is_a_clear_error(pools, tmp_path):
     env.reset(seed=1)
     with pytest.raises(veer.VeerError, match="finite"):
         env.step(np.array([np.nan, 0.0], np.float32))
+    for bad in (np.inf, -np.inf):
+        with pytest.raises(veer.VeerError, match="finite"):
+            env.step(np.array([0.0, bad], np.float32))
     with pytest.raises(veer.VeerError, match="2 numbers"):
         env.step(np.zeros(3, np.float32))
     with pytest.raises(veer.VeerError, match="unknown model"):
@@ -135,5 +139,32 @@ def test_bad_input_is_a_clear_error(pools, tmp_path):
     truncated.write_bytes(pools["robot"].read_bytes()[:100])
     with pytest.raises(veer.VeerError):
         veer.Env("robot", pool=truncated)
+    with pytest.raises(veer.VeerError, match="nowhere.pool"):
+        veer.Env("robot", pool=tmp_path / "nowhere.pool")
     with pytest.raises(ValueError):
         gym.make("veer/Robot-v0", pool=pools["robot"], render_mode="human")
+    # Actor files: missing, damaged (the path named), ONNX (the conversion command named).
+    with pytest.raises(veer.VeerError, match="missing.veer"):
+        veer.Actor(tmp_path / "missing.veer")
+    broken = tmp_path / "broken.q8"
+    broken.write_bytes((REPO / "data" / "robot.actor.q8").read_bytes()[:500])
+    with pytest.raises(veer.VeerError, match="broken.q8"):
+        veer.Actor(broken)
+    with pytest.raises(veer.VeerError, match="veer-train convert"):
+        veer.Actor(tmp_path / "model.onnx")
+    with pytest.raises(veer.VeerError, match="actor"):
+        veer.evaluate(str(broken))
+
+
+def test_load_scenarios_is_the_set_the_envs_play():
+    s = veer.load_scenarios("robot")
+    assert s["model"] == "robot" and len(s["u0"]) == 2000
+    assert np.bincount(s["n_obst"])[1:].tolist() == [667, 667, 666]
+    np.testing.assert_array_equal(s["cr"], (s["hits"] / 121).astype(np.float32))
+    assert s["obstacles"].shape == (2000, 3, 4)
+    assert np.all(s["obstacles"][s["n_obst"] == 1][:, 1:] == 0)
+    env = veer.VeerEnv("robot", source="set")
+    for i in (0, 7, 1999):
+        _, info = env.reset(options={"episode": i})
+        assert info["n_obst"] == s["n_obst"][i] and info["cr"] == s["cr"][i]
+        assert env.state()[3] == s["u0"][i]

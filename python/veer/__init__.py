@@ -18,6 +18,7 @@ from veer._veer import (
     build_pool,
     evaluate_actor,
     evaluate_policy,
+    load_scenarios,
     observation_len,
     pool_info,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "evaluate",
     "evaluate_actor",
     "evaluate_policy",
+    "load_scenarios",
     "observation_len",
     "pool_info",
     "register_envs",
