@@ -240,3 +240,37 @@ fn zero_filled_tail_records_are_rewritten_on_resume() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     ScenarioFile::open(&b).unwrap().read_all().unwrap();
 }
+
+/// Issue 29 J: a record zeroed in the middle of a pool (not in the last batch, which the tail
+/// check compares with the generator) fails its checksum on resume and is written again, so the
+/// finished file is the uninterrupted build's; before, the resume went on after it and exited 0.
+#[test]
+fn a_damaged_record_mid_file_is_rewritten_on_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.pool"), dir.path().join("b.pool"));
+    let mut opts = BuildOptions::new(ModelKind::PointMass, 30_000, 8);
+    opts.progress = false;
+    opts.threads = Some(1);
+    build_pool(&a, &opts).unwrap();
+    let mut most = opts.clone();
+    most.size = 25_000;
+    build_pool(&b, &most).unwrap();
+    // Record 100 and a byte of record 7000: far before the last batch.
+    let mut bytes = std::fs::read(&b).unwrap();
+    let at = |i: usize| HEADER_LEN + i * RECORD_LEN;
+    bytes[at(100)..at(101)].fill(0);
+    bytes[at(7000) + 3] ^= 0x40;
+    std::fs::write(&b, &bytes).unwrap();
+    assert!(ScenarioFile::open(&b).unwrap().read_all().is_err());
+    let r = build_pool(&b, &opts).unwrap();
+    assert_eq!((r.repaired, r.resumed_from, r.total), (2, 25_000, 30_000));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    // A finished file is checked the same way when the build is run again.
+    let mut bytes = std::fs::read(&b).unwrap();
+    bytes[at(12_000)..at(12_001)].fill(0);
+    bytes[at(5)] ^= 1;
+    std::fs::write(&b, &bytes).unwrap();
+    let r = build_pool(&b, &opts).unwrap();
+    assert_eq!((r.repaired, r.written), (2, 0));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}

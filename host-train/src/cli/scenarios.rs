@@ -457,7 +457,7 @@ pub(super) fn pool_build(a: PoolBuild) -> Result<()> {
     }
     if r.repaired > 0 {
         eprintln!(
-            "rewrote {} damaged records at the end (they did not match the generator)",
+            "rewrote {} damaged records (a bad checksum, or at the end not the generator's)",
             r.repaired
         );
     }

@@ -4,7 +4,10 @@
 //! [`build_pool`] on a path that already exists reads its header and refuses to continue unless
 //! every header field equals the one this command would write (model, preset values, grid, seed,
 //! generator version). It then cuts a torn last record (a file length that is not
-//! header + whole records), and continues with the next record index. Since record i depends on
+//! header + whole records), checks the last batch against the generator (cutting from the first
+//! record that differs) and every earlier record by its checksum (writing a failing one again
+//! from the generator, in place), and continues with the next record index. A record whose
+//! checksum holds is trusted. Since record i depends on
 //! (seed, i) only, the finished file is byte-identical to an uninterrupted run. Records are
 //! written in index order in batches of whole chunks; the file is flushed and fsynced after each
 //! batch, so a crash loses at most the batch in flight.
@@ -96,9 +99,9 @@ pub struct BuildReport {
     pub resumed_from: u64,
     /// Bytes of a torn last record that were cut.
     pub torn_bytes: u64,
-    /// Whole records at the end that did not hold what the generator gives for their index
-    /// (zero-filled by a crash between a file extension and its data, say) and were cut and
-    /// written again.
+    /// Records written again: whole records at the end that did not hold what the generator
+    /// gives for their index (zero-filled by a crash between a file extension and its data,
+    /// say), and earlier records whose checksum failed (a zeroed sector mid-file).
     pub repaired: u64,
     /// Records written by this run.
     pub written: u64,
@@ -245,9 +248,16 @@ fn build_with<D: Dynamics + Sync>(
         let end = HEADER_LEN as u64 + good * RECORD_LEN as u64;
         file.set_len(end).map_err(io(path))?;
         file.sync_all().map_err(io(path))?;
-        file.seek(SeekFrom::Start(end)).map_err(io(path))?;
     }
-    let (repaired, have) = (have - good, good);
+    // Every earlier record is checked by its checksum (reading 5·10⁶ records takes about a
+    // second): one that fails (a sector zeroed mid-file, an edit) is written again from the
+    // generator, in place.
+    let rewritten = rewrite_bad_checksums(&mut file, path, &want, &generator, &workers, good)?;
+    file.seek(SeekFrom::Start(
+        HEADER_LEN as u64 + good * RECORD_LEN as u64,
+    ))
+    .map_err(io(path))?;
+    let (repaired, have) = (have - good + rewritten, good);
     let mut next = have;
     while next < target {
         let end = target.min(next + batch);
@@ -284,6 +294,49 @@ fn build_with<D: Dynamics + Sync>(
         total: next.max(have),
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Records `0..n` of `file` whose checksum (or any other field check of
+/// `Record::from_bytes`) fails are written again from the generator, in place; returns how many.
+/// Leaves the file position anywhere.
+fn rewrite_bad_checksums<D: Dynamics + Sync>(
+    file: &mut File,
+    path: &Path,
+    header: &Header,
+    generator: &Generator<D>,
+    workers: &rayon::ThreadPool,
+    n: u64,
+) -> Result<u64, FormatError> {
+    const CHUNK_RECORDS: u64 = 1 << 16;
+    let mut rewritten = 0;
+    let mut buf = Vec::new();
+    let mut lo = 0;
+    while lo < n {
+        let hi = n.min(lo + CHUNK_RECORDS);
+        buf.resize(((hi - lo) as usize) * RECORD_LEN, 0);
+        file.seek(SeekFrom::Start(HEADER_LEN as u64 + lo * RECORD_LEN as u64))
+            .map_err(io(path))?;
+        file.read_exact(&mut buf).map_err(io(path))?;
+        let bad: Vec<u64> = workers.install(|| {
+            buf.par_chunks(RECORD_LEN)
+                .enumerate()
+                .filter(|(k, b)| Record::from_bytes(b, lo + *k as u64, header).is_err())
+                .map(|(k, _)| lo + k as u64)
+                .collect()
+        });
+        for &i in &bad {
+            file.seek(SeekFrom::Start(HEADER_LEN as u64 + i * RECORD_LEN as u64))
+                .map_err(io(path))?;
+            file.write_all(&generator.record(i).to_bytes())
+                .map_err(io(path))?;
+        }
+        if !bad.is_empty() {
+            file.sync_data().map_err(io(path))?;
+        }
+        rewritten += bad.len() as u64;
+        lo = hi;
+    }
+    Ok(rewritten)
 }
 
 /// The first index in `lo..hi` whose record in `file` differs from the generator's (`hi` if none).
