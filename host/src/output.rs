@@ -48,8 +48,15 @@ fn other(path: &Path, message: String) -> OutputError {
 }
 
 /// A temporary name beside `path` (same directory, so a rename onto `path` is atomic), ending in
-/// `suffix`.
+/// `suffix`: `.NAME.tmp-PID[SUFFIX]`. Temporaries of `path` left by processes that no longer run
+/// (killed mid-write) are removed first ([`sweep_stale_temps`]).
 pub fn temp_beside(path: &Path, suffix: &str) -> PathBuf {
+    let (dir, name) = dir_and_name(path);
+    sweep_stale_temps(&dir, &name);
+    dir.join(format!(".{name}.tmp-{}{suffix}", std::process::id()))
+}
+
+fn dir_and_name(path: &Path) -> (PathBuf, String) {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -58,7 +65,37 @@ pub fn temp_beside(path: &Path, suffix: &str) -> PathBuf {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    dir.join(format!(".{name}.tmp-{}{suffix}", std::process::id()))
+    (dir, name)
+}
+
+/// Removes `dir/.NAME.tmp-PID[.png]` (this module's own pattern for `name`, nothing else) whose
+/// PID is not a running process: what a write killed by a signal left behind. Only where
+/// `/proc` says which processes run (Linux); elsewhere nothing is removed. Best effort: a file
+/// that cannot be removed stays, and the write goes on.
+pub fn sweep_stale_temps(dir: &Path, name: &str) {
+    let proc_root = Path::new("/proc/self");
+    if !proc_root.exists() {
+        return;
+    }
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let digits = rest.strip_suffix(".png").unwrap_or(rest);
+        let Ok(pid) = digits.parse::<u32>() else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        let regular = entry.file_type().is_ok_and(|t| t.is_file());
+        if !alive && regular {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// How [`write_atomically`] writes a path.
@@ -375,6 +412,41 @@ mod tests {
         let dangling = dir.path().join("dangling");
         symlink(dir.path().join("nowhere/x"), &dangling).unwrap();
         assert!(write_bytes(&dangling, b"x").is_err());
+    }
+
+    #[test]
+    fn temporaries_of_dead_processes_are_swept_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let out = d.join("big.jsonl");
+        // A pid that cannot be running (beyond Linux's pid_max of 2^22).
+        let stale = d.join(".big.jsonl.tmp-4999999");
+        let stale_png = d.join(".big.jsonl.tmp-4999998.png");
+        let mine = d.join(format!(".big.jsonl.tmp-{}", std::process::id()));
+        let other_output = d.join(".other.jsonl.tmp-4999999");
+        let not_a_pid = d.join(".big.jsonl.tmp-abc");
+        let user_file = d.join("big.jsonl.tmp-4999999");
+        for p in [
+            &stale,
+            &stale_png,
+            &mine,
+            &other_output,
+            &not_a_pid,
+            &user_file,
+        ] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        write_bytes(&out, b"data\n").unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"data\n");
+        let on_linux = Path::new("/proc/self").exists();
+        assert_eq!(stale.exists(), !on_linux);
+        assert_eq!(stale_png.exists(), !on_linux);
+        // Live pids, other outputs' temporaries and names outside the pattern stay.
+        for p in [&other_output, &not_a_pid, &user_file] {
+            assert!(p.exists(), "{}", p.display());
+        }
+        // This process's own temporary was the one written and renamed.
+        assert!(!mine.exists());
     }
 
     #[test]
