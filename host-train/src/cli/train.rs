@@ -33,7 +33,9 @@ pub struct TrainArgs {
     /// Run directory: config.toml, metrics.csv, learning_curve.png, checkpoint.bin, actor.veer.
     #[arg(long, required_unless_present = "resume")]
     out: Option<PathBuf>,
-    /// Continue the run in this directory from its checkpoint, bit-identically (--steps may grow).
+    /// Continue the run in this directory from its checkpoint: an interrupted run resumes
+    /// bit-identically; --steps may grow, and a run that had ended on its step budget then
+    /// replays its last, cut episode (deterministic, not bit-identical to one longer run).
     #[arg(long, conflicts_with = "out")]
     resume: Option<PathBuf>,
     /// Threads of the TD3 update: 1, or 2 (the twin critics in parallel, ≈ 1.4× the steps/s on
