@@ -252,3 +252,30 @@ fn blank_lines_bom_and_huge_values_are_reported_by_their_own_line() {
         .to_string();
     assert!(msg.contains("`abc` is not a number"), "{msg}");
 }
+
+/// Issue 29 L: an agent's u₀ or r₀ outside the preset's ranges (which the imported file's
+/// header declares) is refused, naming the file and line it is on.
+#[test]
+fn values_outside_the_presets_ranges_are_refused_by_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = ["1.5\n", "0\n", "1\n", "1\n", "1\n", "1\n", "0.1\n"];
+    write_files(dir.path(), good);
+    import(dir.path(), RiskProfile::Authors).unwrap();
+    let cases: [(usize, &str, &str); 3] = [
+        (0, "\n-5\n", "U0"),
+        (0, "\n1e6\n", "U0"),
+        (1, "\n4\n", "R0"),
+    ];
+    for (file, text, name) in cases {
+        let mut files = good;
+        files[file] = text;
+        write_files(dir.path(), files);
+        let e = import(dir.path(), RiskProfile::Authors).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("outside the range"), "{msg}");
+        assert!(
+            matches!(&e, AuthorsError::Line { line: 2, path, .. } if path.ends_with(name)),
+            "{msg}"
+        );
+    }
+}

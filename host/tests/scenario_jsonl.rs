@@ -168,3 +168,24 @@ fn writers_refuse_what_readers_refuse() {
     );
     assert!(!js.exists());
 }
+
+/// Issue 29 L: a record whose u₀ or r₀ lies outside the range the header declares (the
+/// preset's) is refused with its line, where it was imported under a header that contradicted
+/// it.
+#[test]
+fn records_outside_the_headers_ranges_are_refused() {
+    let p = ModelKind::PointMass.preset();
+    assert!(p.u0.contains(1.5) && p.r0.contains(0.0));
+    let msg = |text: String| import_text(&text).unwrap_err().to_string();
+    for (from, to, what) in [
+        ("\"u\":1.5", "\"u\":-5", "u0 -5"),
+        ("\"u\":1.5", "\"u\":1000000", "u0 1000000"),
+        ("\"r\":0", "\"r\":3", "r0 3"),
+    ] {
+        let e = msg(format!("{GOOD}\n{}\n", GOOD.replace(from, to)));
+        assert!(
+            e.contains(":2:") && e.contains(what) && e.contains("outside the range"),
+            "{e}"
+        );
+    }
+}

@@ -16,7 +16,7 @@
 //! The CR is recomputed with veer-core under the chosen profile; [`Agreement`] compares it with
 //! the stored one (their action order (a_r, a_u) does not change a count).
 
-use super::format::Record;
+use super::format::{outside_ranges, Ranged, Record};
 use crate::model::ModelKind;
 use crate::with_model;
 use std::path::{Path, PathBuf};
@@ -247,7 +247,7 @@ fn parse_files(
         message,
     };
     let cells = grid.cells();
-    let preset = model.preset();
+    let preset = model.preset().with_profile(profile);
     let mut scenarios = Vec::with_capacity(n);
     let mut stored_hits = Vec::with_capacity(n);
     // Scenario i is line i of every file: the columns transposed into rows.
@@ -300,6 +300,13 @@ fn parse_files(
         let agent = State::new(0.0, 0.0, 0.0, u0, 0.0, r0);
         let scenario =
             Scenario::new(agent, &obstacles).map_err(|e| bad(OBST_X0, i, e.to_string()))?;
+        if let Some((field, message)) = outside_ranges(&preset, &scenario) {
+            let file = match field {
+                Ranged::U0 => 0,
+                Ranged::R0 => 1,
+            };
+            return Err(bad(file, i, message));
+        }
         scenarios.push(scenario);
         stored_hits.push((f64::from(cr) * f64::from(cells)).round() as u32);
     }

@@ -163,6 +163,41 @@ impl From<FileError> for FormatError {
     }
 }
 
+/// Which of a scenario's values a file's header declares a range for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ranged {
+    /// The agent's initial surge u₀.
+    U0,
+    /// The agent's initial yaw rate r₀.
+    R0,
+}
+
+/// The first of the agent's initial values u₀, r₀ of `scenario` outside the range `preset`
+/// draws it from (and a file made under `preset` declares in its header, docs/formats.md),
+/// with the message; `None` if both lie inside. Obstacle speeds are not checked: the header's
+/// speed range is what obstacles are drawn from before the `authors` placement scales their
+/// velocities to the meeting geometry, so generated scenarios exceed it (2.24 m/s against the
+/// point mass's [0, 2]).
+pub fn outside_ranges(
+    preset: &Preset,
+    scenario: &veer_core::scenario::Scenario,
+) -> Option<(Ranged, String)> {
+    let a = scenario.agent();
+    let out = |what: &str, x: f32, r: veer_core::preset::Interval| {
+        format!(
+            "{what} {x} is outside the range [{}, {}] that the {} preset (and so the file's header) declares",
+            r.lo, r.hi, preset.name
+        )
+    };
+    if !preset.u0.contains(a.twist.u) {
+        return Some((Ranged::U0, out("u0", a.twist.u, preset.u0)));
+    }
+    if !preset.r0.contains(a.twist.r) {
+        return Some((Ranged::R0, out("r0", a.twist.r, preset.r0)));
+    }
+    None
+}
+
 /// The scenarios of `records`, validated by veer-core (in order; the first invalid record is
 /// [`FormatError::BadRecord`] with its index).
 pub fn scenarios(records: &[Record]) -> Result<Vec<veer_core::scenario::Scenario>, FormatError> {

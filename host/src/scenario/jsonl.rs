@@ -12,7 +12,7 @@
 //! veer-core on the grid, warning where the line's `cr_hits`, `cr` or `cr_cells` disagree. The
 //! recomputed CR is what is stored. Every error names its line (1-based).
 
-use super::format::{FileError, FormatError, Record, MAX_GRID_CELLS};
+use super::format::{outside_ranges, FileError, FormatError, Record, MAX_GRID_CELLS};
 use super::pool::{write_atomically, ScenarioFile};
 use crate::model::ModelKind;
 use crate::with_model;
@@ -294,6 +294,13 @@ pub fn import_bytes(
     if cells > MAX_GRID_CELLS {
         let (n_u, n_r) = (grid.n_u(), grid.n_r());
         return Err(FormatError::File(FileError::BadGrid { n_u, n_r }).into());
+    }
+    // Every record within the ranges the header will declare (the model's preset).
+    let preset = model.preset().with_profile(profile);
+    for (no, _, scenario) in &parsed {
+        if let Some((_, message)) = outside_ranges(&preset, scenario) {
+            return Err(err(*no, message));
+        }
     }
     let mut warnings = Vec::new();
     let records = with_model!(model, profile, |m| {
