@@ -116,17 +116,12 @@ impl AnyEnv {
     }
 }
 
-/// How the environments' episodes are made (the keyword arguments of both classes).
+/// How the environments' episodes are made (the keyword arguments of both classes): veer-host's
+/// `Source`, shared by every copy.
 struct Spec {
     kind: ModelKind,
     profile: RiskProfile,
-    source: SourceSpec,
-}
-
-enum SourceSpec {
-    Scenarios(Arc<PoolSampler>),
-    Set(Arc<veer_host::scenario::set::ScenarioSet>),
-    Box,
+    source: Source,
 }
 
 impl Spec {
@@ -155,14 +150,16 @@ impl Spec {
                 let sampler =
                     PoolSampler::open(&pool, kind, profile, (&cr, &ratio), pool_records, 0)
                         .map_err(|e| err(format!("pool {}: {e}", pool.display())))?;
-                SourceSpec::Scenarios(Arc::new(sampler))
+                Source::Scenarios(Arc::new(sampler))
             }
-            "set" => SourceSpec::Set(Arc::new(data::scenario_set(
+            "set" => Source::Set(Arc::new(data::scenario_set(
                 kind,
                 scenarios.as_deref(),
                 profile,
             )?)),
-            "box" => SourceSpec::Box,
+            "box" => Source::Box(with_model!(kind, profile, |m| {
+                veer_core::baseline::BoxRules::for_preset(m.preset())
+            })),
             other => {
                 return Err(err(format!(
                     "unknown source `{other}` (expected scenarios, box or set)"
@@ -177,16 +174,10 @@ impl Spec {
     }
 
     fn env(&self, seed: u64) -> AnyEnv {
-        with_model!(self.kind, self.profile, |m| {
-            let source = match &self.source {
-                SourceSpec::Scenarios(p) => Source::Scenarios(p.clone()),
-                SourceSpec::Set(s) => Source::Set(s.clone()),
-                SourceSpec::Box => {
-                    Source::Box(veer_core::baseline::BoxRules::for_preset(m.preset()))
-                }
-            };
-            AnyEnv::from(env::Env::new(m, source, seed))
-        })
+        let source = self.source.clone();
+        with_model!(self.kind, self.profile, |m| AnyEnv::from(env::Env::new(
+            m, source, seed
+        )))
     }
 }
 
