@@ -13,6 +13,11 @@
 //!   distance grew during a step (all receding: the episode's "passed" rule), once
 //!   |ψ − ψ₀| > π, or after round(3·t_lim/Δt) steps; a hit in the step that ends it counts.
 //! - `paper-text`: collision distance 2·R_coll, round(t_lim/Δt) steps, no early end but a hit.
+//!
+//! Evaluation: the grid's roll-outs run on 16 SIMD lanes (8 off x86-64) of the model's
+//! [`Dynamics::rollout_lanes`]; a lane whose roll-out has ended takes the next action at once.
+//! Each cell's result is its own roll-out's, whatever the lane or the order: the CR does not
+//! depend on the lane count (tests `core/tests/restarts.rs`).
 
 use crate::dynamics::Dynamics;
 use crate::error::Error;
@@ -164,13 +169,21 @@ impl Encounter {
     }
 }
 
-/// Rolls out up to `L` actions together and returns what each lane met: with `EXHAUSTIVE`, the
-/// mask of the obstacles it came within the collision distance of (bit k: obstacle k), which
-/// finishes a lane once every obstacle was met; without, 1 or 0 (collided or not), which finishes
-/// a lane at its first hit (the CR fast path). A lane is also finished, under a profile that
+/// Rolls out the actions of cells `0..n` (`action(c)`) on `L` lanes and calls `emit(c, m)`
+/// once per cell with what its roll-out met: with `EXHAUSTIVE`, the mask of the obstacles it
+/// came within the collision distance of (bit k: obstacle k), which finishes a roll-out once
+/// every obstacle was met; without, 1 or 0 (collided or not), which finishes it at its first
+/// hit (the CR fast path). A roll-out is also finished, under a profile that
 /// [`stops_when_clear`](crate::preset::RiskProfile::stops_when_clear), once every obstacle
-/// recedes or its heading has turned by more than π; all stop when every lane is finished or at
+/// recedes or its heading has turned by more than π, and at the latest after
 /// [`Preset::risk_steps`](crate::preset::Preset::risk_steps).
+///
+/// A lane whose roll-out is finished takes the next cell at once ([`Restarts`](crate::dynamics::Restarts)), so the lanes
+/// stay busy until the last cells (the ship's grid: 62 % of the lane steps did useful work when
+/// each group of 16 waited for its slowest lane, docs/benchmarks.md). Each lane counts its own
+/// steps k and meets the obstacles at its own t = kΔt, so a cell's result depends neither on
+/// its lane nor on when it started: the same masks for any `L` and any order. Cells are emitted
+/// in the order their roll-outs finish.
 ///
 /// Per-lane state is kept as `u32` arrays (0/1 flags, bit masks) and updated by index loops over
 /// fixed-size arrays: this form vectorises, while `bool` arrays made the compiler move every
@@ -183,70 +196,131 @@ impl Encounter {
 fn roll<D: Dynamics, const L: usize, const EXHAUSTIVE: bool>(
     model: &D,
     enc: &Encounter,
-    actions: &[Action; L],
-) -> [u32; L] {
+    n: u32,
+    action: impl Fn(u32) -> Action,
+    mut emit: impl FnMut(u32, u32),
+) {
     let p = model.preset();
-    let dt = p.dt;
+    let (dt, steps) = (p.dt, p.risk_steps());
+    if steps == 0 {
+        // No step to take: nothing is met.
+        (0..n).for_each(|c| emit(c, 0));
+        return;
+    }
+    if n == 0 || L == 0 {
+        return;
+    }
     let stops_when_clear = p.profile.stops_when_clear();
     // n ≤ 16 obstacles: the shift stays inside u32.
     let all = (1u32 << enc.tracks.len().min(16)) - 1;
     let done = |h: u32| if EXHAUSTIVE { h == all } else { h != 0 };
-    let inputs = actions.map(|a| model.input(a));
     let start = enc.agent.pose;
-    // Squared distance of every obstacle from every lane at the previous step (t = 0 first).
-    let mut last = [[0.0f32; L]; MAX_RISK_OBSTACLES];
-    for (l, &(x, y, _, _)) in last.iter_mut().zip(&enc.tracks) {
+    // Squared distance of every obstacle from the start (t = 0), and from every lane at its
+    // previous step.
+    let mut first = [0.0f32; MAX_RISK_OBSTACLES];
+    for (d, &(x, y, _, _)) in first.iter_mut().zip(&enc.tracks) {
         let (dx, dy) = (x - start.x, y - start.y);
-        *l = [dx * dx + dy * dy; L];
+        *d = dx * dx + dy * dy;
     }
+    let mut last = first.map(|d| [d; L]);
+    // The cell each lane rolls out; lanes beyond the n-th cell idle from the start (live 0).
+    let mut cell: [u32; L] = core::array::from_fn(|l| (l as u32).min(n - 1));
+    let mut live: [u32; L] = core::array::from_fn(|l| u32::from((l as u32) < n));
+    let mut next = (L as u32).min(n);
+    let inputs = cell.map(|c| model.input(action(c)));
+    // Each lane's steps since its roll-out began.
+    let mut k = [0u32; L];
     // 1 once a lane's roll-out has ended clear (everything receding, or turned by π).
     let mut over = [0u32; L];
     let mut lanes = [0u32; L];
     // `Preset::collides`, hoisted: dx² + dy² against the squared collision distance.
     let limit2 = p.collision_limit_sq();
-    model.rollout_lanes(&enc.agent, &inputs, p.risk_steps(), |k, xs, ys, psis| {
-        let t = k as f32 * dt;
-        if !stops_when_clear {
-            for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
-                let (ox, oy) = (x + vx * t, y + vy * t);
-                let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
+    model.rollout_lanes(
+        &enc.agent,
+        &inputs,
+        u32::MAX,
+        |_, xs, ys, psis, restarts| {
+            let mut t = [0.0f32; L];
+            for i in 0..L {
+                k[i] += 1;
+                t[i] = k[i] as f32 * dt;
+            }
+            if stops_when_clear {
+                let mut receding = [1u32; L];
+                for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
+                    let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
+                    let last = &mut last[bit];
+                    for i in 0..L {
+                        let (ox, oy) = (x + vx * t[i], y + vy * t[i]);
+                        let (dx, dy) = (ox - xs[i], oy - ys[i]);
+                        let d2 = dx * dx + dy * dy;
+                        lanes[i] |= u32::from(d2 < limit2) << shift;
+                        receding[i] &= u32::from(d2 > last[i]);
+                        last[i] = d2;
+                    }
+                }
                 for i in 0..L {
-                    let (dx, dy) = (ox - xs[i], oy - ys[i]);
-                    lanes[i] |= u32::from(dx * dx + dy * dy < limit2) << shift;
+                    let turned =
+                        u32::from(libm::fabsf(psis[i] - start.psi) > core::f32::consts::PI);
+                    over[i] |= receding[i] | turned;
+                }
+            } else {
+                for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
+                    let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
+                    for i in 0..L {
+                        let (ox, oy) = (x + vx * t[i], y + vy * t[i]);
+                        let (dx, dy) = (ox - xs[i], oy - ys[i]);
+                        lanes[i] |= u32::from(dx * dx + dy * dy < limit2) << shift;
+                    }
                 }
             }
-            return (0..L).all(|i| done(lanes[i]));
-        }
-        let mut receding = [1u32; L];
-        for (bit, &(x, y, vx, vy)) in enc.tracks.iter().enumerate() {
-            let (ox, oy) = (x + vx * t, y + vy * t);
-            let shift = if EXHAUSTIVE { bit as u32 } else { 0 };
-            let last = &mut last[bit];
+            let mut finished = [0u32; L];
+            let mut any = 0;
             for i in 0..L {
-                let (dx, dy) = (ox - xs[i], oy - ys[i]);
-                let d2 = dx * dx + dy * dy;
-                // A lane that ended clear records nothing more.
-                lanes[i] |= (u32::from(d2 < limit2) & (over[i] ^ 1)) << shift;
-                receding[i] &= u32::from(d2 > last[i]);
-                last[i] = d2;
+                let end = over[i] | u32::from(done(lanes[i])) | u32::from(k[i] >= steps);
+                finished[i] = live[i] & end;
+                any |= finished[i];
             }
-        }
-        for i in 0..L {
-            let turned = u32::from(libm::fabsf(psis[i] - start.psi) > core::f32::consts::PI);
-            over[i] |= receding[i] | turned;
-        }
-        (0..L).all(|i| over[i] != 0 || done(lanes[i]))
-    });
-    lanes
+            if any == 0 {
+                return false;
+            }
+            for i in 0..L {
+                if finished[i] == 0 {
+                    continue;
+                }
+                emit(cell[i], lanes[i]);
+                if next < n {
+                    (cell[i], k[i], lanes[i], over[i]) = (next, 0, 0, 0);
+                    for (last, &d) in last.iter_mut().zip(&first) {
+                        last[i] = d;
+                    }
+                    restarts.restart(i, model.input(action(next)));
+                    next += 1;
+                } else {
+                    live[i] = 0;
+                }
+            }
+            live.iter().all(|&l| l == 0)
+        },
+    );
 }
 
 /// Whether holding `action` from the scenario's start collides (the CR rule for one action).
 pub fn collides<D: Dynamics>(model: &D, scenario: &Scenario, action: Action) -> bool {
-    roll::<D, 1, false>(model, &Encounter::of(scenario), &[action]) == [1]
+    let mut hit = false;
+    roll::<D, 1, false>(
+        model,
+        &Encounter::of(scenario),
+        1,
+        |_| action,
+        |_, m| hit = m != 0,
+    );
+    hit
 }
 
-/// Calls `visit(i, j, mask)` for every grid cell (a_u index `i` outer, a_r index `j` inner) with
-/// the mask of the obstacles that action hits (bit k: obstacle k; 0: no collision).
+/// Calls `visit(i, j, mask)` for every grid cell (a_u index `i`, a_r index `j`; in no
+/// particular order) with the mask of the obstacles that action hits (bit k: obstacle k; 0: no
+/// collision).
 pub fn for_each_cell<D: Dynamics>(
     model: &D,
     enc: &Encounter,
@@ -263,34 +337,25 @@ fn cells<D: Dynamics>(
     exhaustive: bool,
     mut visit: impl FnMut(u16, u16, u16),
 ) {
-    let cells = grid.cells();
     let cell = |c: u32| {
         (
             (c / u32::from(grid.n_r)) as u16,
             (c % u32::from(grid.n_r)) as u16,
         )
     };
-    let mut first = 0;
-    while first < cells {
-        // A chunk of LANES cells; a short last chunk repeats its final cell to fill the lanes.
-        let actions: [Action; LANES] = core::array::from_fn(|l| {
-            let (i, j) = cell((first + l as u32).min(cells - 1));
-            grid.action(i, j)
-        });
-        // At most 16 obstacles: the masks fit in u16.
-        let masks: [u16; LANES] = if exhaustive {
-            roll::<D, LANES, true>(model, enc, &actions).map(|h| h as u16)
-        } else {
-            roll::<D, LANES, false>(model, enc, &actions).map(|h| h as u16)
-        };
-        for (l, &mask) in masks.iter().enumerate() {
-            let c = first + l as u32;
-            if c < cells {
-                let (i, j) = cell(c);
-                visit(i, j, mask);
-            }
-        }
-        first += LANES as u32;
+    let action = |c: u32| {
+        let (i, j) = cell(c);
+        grid.action(i, j)
+    };
+    // At most 16 obstacles: the masks fit in u16.
+    let emit = |c: u32, mask: u32| {
+        let (i, j) = cell(c);
+        visit(i, j, mask as u16)
+    };
+    if exhaustive {
+        roll::<D, LANES, true>(model, enc, grid.cells(), action, emit)
+    } else {
+        roll::<D, LANES, false>(model, enc, grid.cells(), action, emit)
     }
 }
 

@@ -81,7 +81,7 @@ fn point_mass_matches_the_paper_integrals_with_second_order_convergence() {
 fn rollout_vs_step<D: Dynamics, const L: usize>(m: &D, s0: State, inputs: &[D::Input; L]) -> f32 {
     let mut reference = [s0; L];
     let mut worst = 0.0f32;
-    m.rollout_lanes(&s0, inputs, 100, |_, xs, ys, psis| {
+    m.rollout_lanes(&s0, inputs, 100, |_, xs, ys, psis, _| {
         for (l, r) in reference.iter_mut().enumerate() {
             *r = m.step(r, &inputs[l]);
             worst = worst

@@ -10,6 +10,7 @@
 //!
 //! The lanes are kept one array per quantity so that each line of [`Lanes::step`] vectorises.
 
+use super::Restarts;
 use crate::math::{cos, sin};
 use crate::state::State;
 
@@ -66,39 +67,64 @@ impl<const L: usize> Lanes<L> {
     }
 }
 
-/// Runs `L` arcs from `start` (sway `v` held) for `steps` steps of `dt`, with the contract of
-/// [`super::Dynamics::rollout_lanes`].
+impl<const L: usize> Lanes<L> {
+    /// Lane `i` at `start` (sway `v`'s course offset in `arc`) holding `arc`.
+    #[inline(always)]
+    // `i < L` at both call sites (an index loop and `Restarts::apply`).
+    #[allow(clippy::indexing_slicing)]
+    fn set(&mut self, i: usize, start: &State, arc: &Arc) {
+        let psi = start.pose.psi;
+        (self.x[i], self.y[i], self.psi[i]) = (start.pose.x, start.pose.y, psi);
+        (self.dpsi[i], self.b[i]) = (arc.a, arc.b);
+        (self.u[i], self.du[i]) = (start.twist.u, arc.du);
+        (self.zs[i], self.zc[i]) = (sin(psi + arc.course), cos(psi + arc.course));
+        (self.ws[i], self.wc[i]) = (sin(arc.a), cos(arc.a));
+        (self.qs[i], self.qc[i]) = (sin(arc.b), cos(arc.b));
+    }
+}
+
+/// Runs the arcs `arc(input)` of `L` held inputs from `start` (sway `v` held) for `steps` steps
+/// of `dt`, with the contract of [`super::Dynamics::rollout_lanes`] (restarted lanes included).
 #[inline(always)]
-pub(crate) fn rollout<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+pub(crate) fn rollout<I: Copy, const L: usize, F>(
     start: &State,
     v: f32,
-    arcs: &[Arc; L],
+    inputs: &[I; L],
+    arc: impl Fn(&I) -> Arc,
     dt: f32,
     steps: u32,
     mut visit: F,
-) -> bool {
-    let psi = start.pose.psi;
+) -> bool
+where
+    F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<I, L>) -> bool,
+{
+    let zero = [0.0; L];
     let mut l = Lanes {
-        x: [start.pose.x; L],
-        y: [start.pose.y; L],
-        psi: [psi; L],
-        dpsi: arcs.map(|a| a.a),
-        b: arcs.map(|a| a.b),
-        u: [start.twist.u; L],
-        du: arcs.map(|a| a.du),
-        zs: arcs.map(|a| sin(psi + a.course)),
-        zc: arcs.map(|a| cos(psi + a.course)),
-        ws: arcs.map(|a| sin(a.a)),
-        wc: arcs.map(|a| cos(a.a)),
-        qs: arcs.map(|a| sin(a.b)),
-        qc: arcs.map(|a| cos(a.b)),
+        x: zero,
+        y: zero,
+        psi: zero,
+        dpsi: zero,
+        b: zero,
+        u: zero,
+        du: zero,
+        zs: zero,
+        zc: zero,
+        ws: zero,
+        wc: zero,
+        qs: zero,
+        qc: zero,
     };
+    for (i, input) in inputs.iter().enumerate() {
+        l.set(i, start, &arc(input));
+    }
+    let mut restarts = Restarts::default();
     let h = 0.5 * dt;
     for k in 1..=steps {
         l.step(h, v);
-        if visit(k, &l.x, &l.y, &l.psi) {
+        if visit(k, &l.x, &l.y, &l.psi, &mut restarts) {
             return true;
         }
+        restarts.apply(|i, input| l.set(i, start, &arc(&input)));
     }
     false
 }

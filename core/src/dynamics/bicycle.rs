@@ -9,7 +9,7 @@
 //! radius l_r / sin β.
 
 use super::arc::{self, Arc};
-use super::{paper_step, Dynamics, PaperScheme};
+use super::{paper_step, Dynamics, PaperScheme, Restarts};
 use crate::math::{atan, cos, deg, sin, tan};
 use crate::preset::{Interval, Preset, RiskProfile};
 use crate::state::{State, Twist};
@@ -133,15 +133,18 @@ impl Dynamics for Bicycle {
 
     /// The same recurrence as [`Dynamics::step`] without per-step trigonometry (`dynamics/arc.rs`).
     #[inline(always)]
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[BicycleInput; L],
         steps: u32,
         visit: F,
-    ) -> bool {
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<BicycleInput, L>) -> bool,
+    {
         let dt = self.preset.dt;
-        let arcs = inputs.map(|i| {
+        let arc = |i: &BicycleInput| {
             let beta = self.slip_angle(i.delta);
             let kappa = sin(beta) / self.l_r;
             let du = i.tau_u / self.mass * dt;
@@ -151,7 +154,7 @@ impl Dynamics for Bicycle {
                 a: kappa * dt * (start.twist.u + 0.5 * du),
                 b: kappa * du * dt,
             }
-        });
-        arc::rollout(start, 0.0, &arcs, dt, steps, visit)
+        };
+        arc::rollout(start, 0.0, inputs, arc, dt, steps, visit)
     }
 }

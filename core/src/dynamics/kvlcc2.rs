@@ -106,8 +106,9 @@
 //! **2 sub-steps** (≤ 1.8e-5 L over 1400 s in all three cases, 8 force evaluations per step).
 //!
 //! # Lanes (the collision-risk roll-outs)
-//! The CR grid rolls out 121 held inputs, 16 at a time in lock step (8 off x86-64)
-//! ([`Dynamics::rollout_lanes`]). The trait's default steps each lane with the scalar `step`;
+//! The CR grid rolls out 121 held inputs on 16 lanes in lock step (8 off x86-64), a lane
+//! restarted with the next input as soon as its roll-out ends ([`Dynamics::rollout_lanes`],
+//! [`Restarts`]). The trait's default steps each lane with the scalar `step`;
 //! the override here runs the same recurrence in *lane form*: one `Lanes<L>` (`[f32; L]`) per
 //! quantity (x, y, ψ, u, v, r and every intermediate of the force model), every operation an
 //! index loop over the lanes, which LLVM turns into SIMD instructions (SSE2 on the default
@@ -147,7 +148,7 @@
 //! check it. An AVX-512F variant was measured and dropped: 1.2× *slower* than AVX2 on the
 //! AVX-512 Xeon of docs/benchmarks.md with the exact lane math, 1.5× with the polynomials.
 
-use super::{rk4, Dynamics};
+use super::{rk4, Dynamics, Restarts};
 use crate::math::{abs, atan2, cos, deg, exp, lanes, sin, sqrt};
 use crate::preset::{Interval, Preset, RiskProfile};
 use crate::state::State;
@@ -520,6 +521,14 @@ impl<const L: usize> Lanes<L> {
         }
         Lanes(out)
     }
+
+    /// Sets lane `i` (a restarted roll-out's); an index ≥ L is ignored.
+    #[inline(always)]
+    fn set(&mut self, i: usize, x: f32) {
+        if let Some(v) = self.0.get_mut(i) {
+            *v = x;
+        }
+    }
 }
 
 macro_rules! lane_op {
@@ -841,13 +850,16 @@ impl Dynamics for Kvlcc2 {
     /// With the `std` feature on x86-64, the lane loops are compiled a second time for AVX2,
     /// taken at run time when the CPU has it (module doc "Wider registers"); the bits are the
     /// same on either path.
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[Kvlcc2Input; L],
         steps: u32,
         visit: F,
-    ) -> bool {
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<Kvlcc2Input, L>) -> bool,
+    {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (run-time check just above; std caches the answer).
@@ -868,7 +880,7 @@ macro_rules! rollout_body {
     ($ship:expr, $start:expr, $inputs:expr, $steps:expr, $visit:expr) => {{
         let (ship, inputs, mut visit): (&Kvlcc2, &[Kvlcc2Input; L], F) = ($ship, $inputs, $visit);
         let k = ship.derived::<Lanes<L>>();
-        let held = Held {
+        let mut held = Held {
             n: Lanes(inputs.map(|i| i.n_p)),
             delta: Lanes(inputs.map(|i| i.delta)),
             sin_delta: Lanes(inputs.map(|i| sin(i.delta))),
@@ -877,17 +889,29 @@ macro_rules! rollout_body {
         let n = ship.substeps.max(1);
         let h = ship.preset.dt / n as f32;
         let (p, t) = (&$start.pose, &$start.twist);
-        let mut y = [p.x, p.y, p.psi, t.u, t.v, t.r].map(Lanes::<L>::from);
+        let y0 = [p.x, p.y, p.psi, t.u, t.v, t.r];
+        let mut y = y0.map(Lanes::<L>::from);
+        let mut restarts = Restarts::default();
         let mut stopped = false;
         for step in 1..=$steps {
             for _ in 0..n {
                 y = rk4(&y, h, |y| ship.rates(&k, y, &held));
             }
             let [x, yy, psi, ..] = &y;
-            if visit(step, &x.0, &yy.0, &psi.0) {
+            if visit(step, &x.0, &yy.0, &psi.0, &mut restarts) {
                 stopped = true;
                 break;
             }
+            // A restarted lane: the start state and the held input's terms, as at the top.
+            restarts.apply(|i, input: Kvlcc2Input| {
+                held.n.set(i, input.n_p);
+                held.delta.set(i, input.delta);
+                held.sin_delta.set(i, sin(input.delta));
+                held.cos_delta.set(i, cos(input.delta));
+                for (q, &v) in y.iter_mut().zip(&y0) {
+                    q.set(i, v);
+                }
+            });
         }
         stopped
     }};
@@ -895,13 +919,16 @@ macro_rules! rollout_body {
 
 impl Kvlcc2 {
     /// The lane roll-out on the target's own features (SSE2 on the default x86-64 target).
-    fn rollout_in<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_in<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[Kvlcc2Input; L],
         steps: u32,
         visit: F,
-    ) -> bool {
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<Kvlcc2Input, L>) -> bool,
+    {
         rollout_body!(self, start, inputs, steps, visit)
     }
 
@@ -914,16 +941,16 @@ impl Kvlcc2 {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
-    unsafe fn rollout_avx2<
-        const L: usize,
-        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool,
-    >(
+    unsafe fn rollout_avx2<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[Kvlcc2Input; L],
         steps: u32,
         visit: F,
-    ) -> bool {
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<Kvlcc2Input, L>) -> bool,
+    {
         rollout_body!(self, start, inputs, steps, visit)
     }
 }
@@ -1086,10 +1113,11 @@ mod tests {
         ] {
             let mut runs = [std::vec::Vec::new(), std::vec::Vec::new()];
             for (wide, out) in [false, true].into_iter().zip(&mut runs) {
-                let visit = |_: u32, x: &[f32; 16], y: &[f32; 16], p: &[f32; 16]| {
-                    out.extend(x.iter().chain(y).chain(p).map(|v| v.to_bits()));
-                    false
-                };
+                let visit =
+                    |_, x: &[f32; 16], y: &[f32; 16], p: &[f32; 16], _: &mut Restarts<_, 16>| {
+                        out.extend(x.iter().chain(y).chain(p).map(|v| v.to_bits()));
+                        false
+                    };
                 if wide {
                     // SAFETY: the CPU has AVX2 (checked above).
                     #[allow(unsafe_code)]

@@ -53,25 +53,34 @@ pub trait Dynamics {
     fn step(&self, state: &State, input: &Self::Input) -> State;
 
     /// Rolls out `L` held inputs from the same `start` in lock step, calling
-    /// `visit(k, xs, ys, psis)` with the `L` poses after step k (k = 1..=steps). Stops early,
-    /// returning `true`, as soon as `visit` returns `true`.
+    /// `visit(k, xs, ys, psis, restarts)` with the `L` poses after step k (k = 1..=steps).
+    /// Stops early, returning `true`, as soon as `visit` returns `true`.
+    ///
+    /// `visit` may send lanes back to `start` with a new held input ([`Restarts::restart`]);
+    /// the model resets them before the next step, so such a lane's poses count its steps from
+    /// its restart while `k` keeps counting the call's steps. Every lane's roll-out is its own:
+    /// what a lane computes does not depend on the other lanes, its position or when it started.
     ///
     /// This is the collision-risk grid's inner loop. The default steps each lane with
     /// [`Dynamics::step`]; a model may override it with a faster evaluation of the same
     /// recurrence, laid out so that the compiler can run the lanes in SIMD (all three models do).
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[Self::Input; L],
         steps: u32,
         mut visit: F,
-    ) -> bool {
-        let mut states = [*start; L];
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<Self::Input, L>) -> bool,
+    {
+        let (mut states, mut inputs) = ([*start; L], *inputs);
         let (mut xs, mut ys, mut psis) = ([0.0; L], [0.0; L], [0.0; L]);
+        let mut restarts = Restarts::default();
         for k in 1..=steps {
             for ((((s, input), x), y), psi) in states
                 .iter_mut()
-                .zip(inputs)
+                .zip(&inputs)
                 .zip(&mut xs)
                 .zip(&mut ys)
                 .zip(&mut psis)
@@ -79,11 +88,64 @@ pub trait Dynamics {
                 *s = self.step(s, input);
                 (*x, *y, *psi) = (s.pose.x, s.pose.y, s.pose.psi);
             }
-            if visit(k, &xs, &ys, &psis) {
+            if visit(k, &xs, &ys, &psis, &mut restarts) {
                 return true;
             }
+            restarts.apply(|lane, input| {
+                if let (Some(s), Some(i)) = (states.get_mut(lane), inputs.get_mut(lane)) {
+                    (*s, *i) = (*start, input);
+                }
+            });
         }
         false
+    }
+}
+
+/// The lanes that a [`Dynamics::rollout_lanes`] visitor sends back to the start, each with its
+/// new held input.
+///
+/// The collision-risk grid refills a lane whose roll-out has finished with the next grid
+/// action at once, instead of letting it idle until the slowest lane of its group is done
+/// (docs/benchmarks.md, "Refilled lanes"). A model's `rollout_lanes` calls
+/// [`Restarts::apply`] after every visit.
+#[derive(Debug, Clone, Copy)]
+pub struct Restarts<I, const L: usize> {
+    inputs: [Option<I>; L],
+    pending: bool,
+}
+
+impl<I: Copy, const L: usize> Default for Restarts<I, L> {
+    fn default() -> Self {
+        Restarts {
+            inputs: [None; L],
+            pending: false,
+        }
+    }
+}
+
+impl<I: Copy, const L: usize> Restarts<I, L> {
+    /// Restart lane `lane` from the roll-out's start holding `input`, before the next step.
+    /// A lane index ≥ L is ignored.
+    pub fn restart(&mut self, lane: usize, input: I) {
+        if let Some(slot) = self.inputs.get_mut(lane) {
+            *slot = Some(input);
+            self.pending = true;
+        }
+    }
+
+    /// Calls `reset(lane, input)` for every restart asked since the last call (lane < L, in
+    /// lane order) and forgets them. Cheap when none is pending, which is most steps.
+    #[inline(always)]
+    pub fn apply(&mut self, mut reset: impl FnMut(usize, I)) {
+        if !self.pending {
+            return;
+        }
+        self.pending = false;
+        for (lane, slot) in self.inputs.iter_mut().enumerate() {
+            if let Some(input) = slot.take() {
+                reset(lane, input);
+            }
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! with τ_u = a_u · τ_u,max and τ_r = a_r · τ_r,max (m = 15 kg, I = 30 kg m², τ_max = 1 N, 1 N m).
 
 use super::arc::{self, Arc};
-use super::{paper_step, Dynamics, PaperScheme};
+use super::{paper_step, Dynamics, PaperScheme, Restarts};
 use crate::preset::{Interval, Preset, RiskProfile};
 use crate::state::{State, Twist};
 
@@ -104,15 +104,18 @@ impl Dynamics for PointMass {
     /// The same recurrence as [`Dynamics::step`] without per-step trigonometry (`dynamics/arc.rs`),
     /// which brings the 121-rollout collision-risk grid under 50 µs.
     #[inline(always)]
-    fn rollout_lanes<const L: usize, F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L]) -> bool>(
+    fn rollout_lanes<const L: usize, F>(
         &self,
         start: &State,
         inputs: &[PointMassInput; L],
         steps: u32,
         visit: F,
-    ) -> bool {
+    ) -> bool
+    where
+        F: FnMut(u32, &[f32; L], &[f32; L], &[f32; L], &mut Restarts<PointMassInput, L>) -> bool,
+    {
         let dt = self.preset.dt;
-        let arcs = inputs.map(|i| {
+        let arc = |i: &PointMassInput| {
             let alpha = i.tau_r / self.inertia;
             Arc {
                 du: i.tau_u / self.mass * dt,
@@ -120,7 +123,7 @@ impl Dynamics for PointMass {
                 a: (start.twist.r + 0.5 * alpha * dt) * dt,
                 b: alpha * dt * dt,
             }
-        });
-        arc::rollout(start, start.twist.v, &arcs, dt, steps, visit)
+        };
+        arc::rollout(start, start.twist.v, inputs, arc, dt, steps, visit)
     }
 }

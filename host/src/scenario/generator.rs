@@ -205,7 +205,7 @@ impl<D: Dynamics> Generator<D> {
     fn pose_after(&self, start: &State, input: D::Input, steps: u32) -> (f32, f32, f32) {
         let mut at = (start.pose.x, start.pose.y, start.pose.psi);
         self.model
-            .rollout_lanes(start, &[input], steps, |k, xs, ys, psis| {
+            .rollout_lanes(start, &[input], steps, |k, xs, ys, psis, _| {
                 if k == steps {
                     at = (xs[0], ys[0], psis[0]);
                     true
