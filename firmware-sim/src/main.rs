@@ -1,12 +1,12 @@
 //! `veer-sim`: command-line front end of veer-sim (see the crate README).
 
-use std::fs;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use veer_core::preset::RiskProfile;
+use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
 use veer_host::output::StdoutError;
 use veer_host::{out, outln};
@@ -538,7 +538,7 @@ rebuild with `cargo build --release -p veer-sim --features plot`";
 
 fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), Box<dyn std::error::Error>> {
     let actor = match &a.actor {
-        Some(p) => fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        Some(p) => input::read(p, Limit::ACTOR).map_err(|e| format!("{}: {e}", p.display()))?,
         None => veer_sim::embedded::ACTOR
             .ok_or("this build has no embedded actor; pass --actor FILE")?
             .1

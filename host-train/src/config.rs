@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use veer_core::preset::RiskProfile;
+use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
 
 /// Which training environment.
@@ -91,8 +92,8 @@ impl TrainConfig {
 
     /// Reads a config file (TOML, as a run's `config.toml`).
     pub fn read(path: &Path) -> Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let text = input::read_to_string(path, Limit::CONFIG)
+            .with_context(|| format!("reading {}", path.display()))?;
         toml::from_str(&text)
             .with_context(|| format!("{} is not a valid training config", path.display()))
     }

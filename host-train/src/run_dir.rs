@@ -21,6 +21,7 @@ use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use veer_host::eval::CR_BINS;
+use veer_host::input::{self, Limit};
 
 /// The directory of one training run.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -129,7 +130,12 @@ impl RunDir {
     /// Reads the run's file `name` whole.
     pub fn read(&self, name: &str) -> Result<Vec<u8>> {
         let path = self.file(name);
-        std::fs::read(&path).with_context(|| format!("reading {}", path.display()))
+        let limit = if name == Self::CHECKPOINT {
+            Limit::CHECKPOINT
+        } else {
+            Limit::RECORD
+        };
+        input::read(&path, limit).with_context(|| format!("reading {}", path.display()))
     }
 
     /// `config.toml`.

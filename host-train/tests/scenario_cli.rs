@@ -395,11 +395,11 @@ fn wrong_kinds_of_paths_are_named() {
     let d = dir.path().to_str().unwrap();
     fails(
         &["eval", actor, "--scenarios", d],
-        "is a directory, not a scenario file",
+        "is a directory, not a regular file (a scenario file is read from a regular file)",
     );
     fails(
         &["eval", actor, "--scenarios", "/dev/null"],
-        "is not a regular file",
+        "is a character device, not a regular file",
     );
     let file = dir.path().join("f");
     std::fs::write(&file, b"x").unwrap();
@@ -808,4 +808,110 @@ fn an_authors_import_counts_its_cr_disagreements() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stdout.contains("exact 50.0 %"), "{stdout}");
     assert!(stderr.contains("(1 CR disagreements)"), "{stdout}{stderr}");
+}
+
+/// Issue 29, class A: FIFOs and devices given where a file is read are refused by name at
+/// once, never read to their end (a FIFO without a writer would block, `/dev/zero` never ends);
+/// a pool is never built into a device or a FIFO (building extends and resumes a regular file).
+#[cfg(unix)]
+#[test]
+fn fifos_and_devices_are_refused_as_inputs_without_blocking() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let f = fifo.to_str().unwrap();
+    let actor = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.actor.veer");
+    let val = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.val");
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    // Each case must fail within the deadline, with the kind of the path in its message.
+    let refused = |args: &[&str], needle: &str| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_veer-train"))
+            .args(args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if start.elapsed() > Duration::from_secs(60) {
+                child.kill().unwrap();
+                panic!("{args:?} still running after 60 s");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: `{needle}` not in: {err}");
+    };
+    let pool = |out: &str| {
+        [
+            "pool",
+            "build",
+            "--model",
+            "point-mass",
+            "--size",
+            "100",
+            "--seed",
+            "1",
+            "--out",
+            out,
+        ]
+        .map(str::to_string)
+    };
+    let small = dir.path().join("small.pool").to_string_lossy().into_owned();
+    ok(&pool(&small).iter().map(String::as_str).collect::<Vec<_>>());
+    for (input, kind) in [(f, "is a FIFO"), ("/dev/zero", "is a character device")] {
+        refused(&["eval", actor, "--scenarios", input], kind);
+        refused(&["eval", input, "--scenarios", val], kind);
+        refused(&["convert", input, "--out", o], kind);
+        refused(&["pool", "stats", input], kind);
+        refused(&["scenarios", "export", input, "--out", o], kind);
+        refused(&["scenarios", "import", input, "--out", o], kind);
+        refused(&["study", "plan", input], kind);
+        refused(&["train", "--config", input, "--out", o], kind);
+        let cr = format!("file:{input}");
+        refused(
+            &[
+                "train",
+                "--model",
+                "point-mass",
+                "--cr-dist",
+                &cr,
+                "--validation",
+                val,
+                "--pool",
+                &small,
+                "--steps",
+                "10",
+                "--out",
+                o,
+            ],
+            kind,
+        );
+        let args = pool(input);
+        refused(&args.iter().map(String::as_str).collect::<Vec<_>>(), kind);
+    }
+    if Path::new("/dev/full").exists() {
+        let args = pool("/dev/full");
+        refused(
+            &args.iter().map(String::as_str).collect::<Vec<_>>(),
+            "is a character device",
+        );
+    }
+    // A run directory whose files are FIFOs: resume refuses at once.
+    let run = dir.path().join("run");
+    std::fs::create_dir(&run).unwrap();
+    assert!(Command::new("mkfifo")
+        .arg(run.join("config.toml"))
+        .status()
+        .unwrap()
+        .success());
+    refused(&["train", "--resume", run.to_str().unwrap()], "is a FIFO");
 }

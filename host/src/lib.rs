@@ -13,6 +13,8 @@
 //! - [`env`]: the reinforcement-learning environment (reset/step over a pool's CR scenarios or
 //!   the baseline box) that veer-train trains in and the Python package wraps.
 //! - [`eval`]: success and minimum-distance statistics of a policy on a scenario set.
+//! - [`input`]: reading input files within bounds (regular files only, each format's largest
+//!   size).
 //! - [`output`]: writing output files atomically, and standard output.
 //! - [`lock`]: one writer per run directory, study directory or pool.
 //! - `plot` (feature `plot`): PNG figures (plotters).
@@ -24,6 +26,7 @@
 pub mod cli;
 pub mod env;
 pub mod eval;
+pub mod input;
 pub mod lock;
 pub mod model;
 pub mod output;

@@ -3,6 +3,7 @@
 //! text outputs atomically.
 
 use super::*;
+use veer_host::input::{self, Limit};
 
 /// An actor file's bytes, checked to parse.
 #[derive(Debug, Clone)]
@@ -15,7 +16,7 @@ pub struct ActorFile {
 impl ActorFile {
     /// Reads and checks an actor file (VEERACTR or VEERQACT, by its magic).
     pub fn read(path: &Path) -> Result<Self, SimError> {
-        let bytes = std::fs::read(path).map_err(io_error(path))?;
+        let bytes = input::read(path, Limit::ACTOR).map_err(io_error(path))?;
         Self::from_bytes(Origin::File(path.to_path_buf()), bytes)
     }
 

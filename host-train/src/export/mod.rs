@@ -13,6 +13,7 @@ pub mod onnx;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use veer_core::policy::weights::{self, Weights};
+use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
 use veer_sim::run::{ActorFile, Origin};
 
@@ -100,7 +101,8 @@ impl ActorParams {
 
 /// Reads an actor file by extension: `.onnx` through the ONNX importer, else a veer weights file.
 pub fn read_actor(path: &Path, model: Option<ModelKind>) -> Result<ActorParams> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes =
+        input::read(path, Limit::ACTOR).with_context(|| format!("reading {}", path.display()))?;
     parse_actor(path, &bytes, model)
 }
 
@@ -122,7 +124,8 @@ fn parse_actor(path: &Path, bytes: &[u8], model: Option<ModelKind>) -> Result<Ac
 /// ONNX model (`.onnx`, feature `onnx`) made a VEERACTR file first. Whether it fits the
 /// scenarios is [`veer_sim::run::check_pair`]'s (every run checks it).
 pub fn actor_file(path: &Path, model: ModelKind) -> Result<ActorFile> {
-    let raw = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let raw =
+        input::read(path, Limit::ACTOR).with_context(|| format!("reading {}", path.display()))?;
     let bytes = if ActorFile::has_magic(&raw) {
         raw
     } else {

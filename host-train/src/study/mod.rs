@@ -72,6 +72,7 @@ use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
 use veer_sim::run::NoiseKind;
 
@@ -236,7 +237,7 @@ impl Study {
     /// checked here (keys, CR distribution, obstacle ratio, hyperparameters, inputs), so a
     /// mistake shows before the first training, not hours into a study.
     pub fn load(file: &Path, dir: Option<&Path>) -> Result<Study> {
-        let text = std::fs::read_to_string(file)
+        let text = input::read_to_string(file, Limit::CONFIG)
             .with_context(|| format!("reading study file {}", file.display()))?;
         let f: StudyFile = toml::from_str(&text)
             .with_context(|| format!("{} is not a valid study file", file.display()))?;

@@ -19,6 +19,7 @@ use super::{RunStatus, Study};
 use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use veer_host::input::{self, Limit};
 
 /// Exit status of a task stopped by a signal with its checkpoint written.
 pub const INTERRUPTED_EXIT: u8 = 3;
@@ -184,7 +185,7 @@ exit "$rc"
 pub fn task_run<'a>(study: &'a Study, ids: Option<&Path>, index: usize) -> Result<&'a super::Run> {
     match ids {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
+            let text = input::read_to_string(path, Limit::RECORD)
                 .with_context(|| format!("reading {}", path.display()))?;
             let id = text.lines().nth(index).with_context(|| {
                 format!(

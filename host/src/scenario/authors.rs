@@ -17,6 +17,7 @@
 //! the stored one (their action order (a_r, a_u) does not change a count).
 
 use super::format::{outside_ranges, Ranged, Record};
+use crate::input::Limit;
 use crate::model::ModelKind;
 use crate::with_model;
 use std::path::{Path, PathBuf};
@@ -163,9 +164,11 @@ pub fn import(
     let mut texts: [String; FILES.len()] = Default::default();
     for ((path, text), name) in paths.iter_mut().zip(&mut texts).zip(FILES) {
         *path = find(dir, name)?;
-        *text = std::fs::read_to_string(&*path).map_err(|error| AuthorsError::Io {
-            path: path.clone(),
-            error,
+        *text = crate::input::read_to_string(path, Limit::SCENARIOS).map_err(|error| {
+            AuthorsError::Io {
+                path: path.clone(),
+                error,
+            }
         })?;
     }
     parse_files(

@@ -14,6 +14,7 @@
 
 use super::format::{outside_ranges, FileError, FormatError, Record, MAX_GRID_CELLS};
 use super::pool::{write_atomically, ScenarioFile};
+use crate::input::Limit;
 use crate::model::ModelKind;
 use crate::with_model;
 use serde::{Deserialize, Serialize};
@@ -194,7 +195,7 @@ pub fn import(
     model: Option<ModelKind>,
     profile: RiskProfile,
 ) -> Result<Imported, JsonlError> {
-    let bytes = std::fs::read(path).map_err(|error| JsonlError::Io {
+    let bytes = crate::input::read(path, Limit::SCENARIOS).map_err(|error| JsonlError::Io {
         path: path.to_path_buf(),
         error,
     })?;

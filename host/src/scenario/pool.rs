@@ -17,6 +17,7 @@ use super::format::{
     RECORD_LEN,
 };
 use super::generator::Generator;
+use crate::input::{self, Limit};
 use crate::model::ModelKind;
 use crate::with_model;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -126,6 +127,19 @@ impl BuildReport {
 /// Returns the file positioned at its end, the number of whole records and the bytes cut.
 fn open_for_append(path: &Path, want: &Header) -> Result<(File, u64, u64), FormatError> {
     let expected = want.to_bytes();
+    // A pool is extended and cut in place: only a regular file (or a new one) can be. Checked
+    // before the open, which would block on a FIFO.
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            let why = format!(
+                "is {}: a pool is built into a regular file, which `pool build` extends and \
+                 resumes in place",
+                input::kind_of(&meta)
+            );
+            let error = std::io::Error::new(std::io::ErrorKind::InvalidInput, why);
+            return Err(io(path)(error));
+        }
+    }
     let mut file = OpenOptions::new()
         .read(true)
         .write(true)
@@ -382,21 +396,10 @@ impl ScenarioFile {
     /// Opens and checks a file: header (magic, version, CRC, model, record size), whole records
     /// only (a torn last record is [`FormatError::TornRecord`]) and the declared count.
     pub fn open(path: &Path) -> Result<Self, FormatError> {
+        // A scenario file is memory-mapped: anything but a regular file is refused by name
+        // before it is opened (a FIFO would block the open, mmap would say "No such device").
+        input::check(path, Limit::SCENARIOS).map_err(io(path))?;
         let file = File::open(path).map_err(io(path))?;
-        // A scenario file is memory-mapped: say what is wrong with anything else by name, not
-        // with mmap's "No such device".
-        let meta = file.metadata().map_err(io(path))?;
-        if !meta.is_file() {
-            let what = if meta.is_dir() {
-                "is a directory"
-            } else {
-                "is not a regular file (a device, FIFO or socket)"
-            };
-            return Err(FormatError::Io {
-                path: path.to_path_buf(),
-                error: std::io::Error::other(format!("{what}, not a scenario file")),
-            });
-        }
         // SAFETY: the map is read-only; veer's files are replaced by rename, never rewritten in
         // place while read, except by a resuming `pool build`, which only appends or cuts a torn
         // tail beyond the whole records this map covers.

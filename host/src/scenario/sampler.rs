@@ -13,8 +13,10 @@
 use super::format::FormatError;
 use super::pool::ScenarioFile;
 use super::rng::{below, stream, unit};
+use crate::input::Limit;
 use rand_chacha::ChaCha8Rng;
 use std::fmt;
+use std::path::Path;
 
 /// Errors of distributions, ratios and samplers.
 #[derive(Debug, thiserror::Error)]
@@ -128,7 +130,8 @@ impl CrDistribution {
                 let text = if let Some(list) = spec.strip_prefix("custom:") {
                     list.to_string()
                 } else if let Some(path) = spec.strip_prefix("file:") {
-                    std::fs::read_to_string(path).map_err(|e| bad(format!("{path}: {e}")))?
+                    crate::input::read_to_string(Path::new(path), Limit::CR_LIST)
+                        .map_err(|e| bad(format!("{path}: {e}")))?
                 } else {
                     return Err(bad(format!(
                         "expected one of {}, custom:w1,w2,… or file:PATH",

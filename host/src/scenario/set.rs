@@ -21,6 +21,7 @@
 use super::format::{self, check_rules, FileKind, FormatError, Header, ReadRules, Record, MAGIC};
 use super::jsonl::{self, JsonlError};
 use super::pool::{self, ScenarioFile};
+use crate::input::Limit;
 use crate::model::ModelKind;
 use std::path::{Path, PathBuf};
 use veer_core::preset::{Preset, RiskProfile};
@@ -153,7 +154,7 @@ impl ScenarioSet {
     /// [`check_rules`]), or a JSON Lines file (CR recomputed under the rules' profile), told
     /// apart by the first bytes. A file without scenarios is [`SetError::Empty`].
     pub fn read(path: &Path, rules: ReadRules) -> Result<Self, SetError> {
-        let bytes = std::fs::read(path).map_err(|error| SetError::Io {
+        let bytes = crate::input::read(path, Limit::SCENARIOS).map_err(|error| SetError::Io {
             path: path.to_path_buf(),
             error,
         })?;
