@@ -259,6 +259,28 @@ pub enum FileError {
         /// Grid cells.
         cells: u32,
     },
+    /// Record `index` encodes no valid scenario (a NaN, an infinity, a negative speed or a
+    /// value beyond the observation's bounds), whatever its checksum says.
+    BadRecord {
+        /// Record index.
+        index: u64,
+        /// What [`Scenario::new`] refused.
+        error: crate::Error,
+    },
+    /// Record `index` has a non-zero byte where the format has zeros (the reserved byte 9, or an
+    /// obstacle slot past N_obst).
+    Padding {
+        /// Record index.
+        index: u64,
+        /// The offset of the first non-zero byte in the record.
+        at: usize,
+    },
+    /// A version 1 header whose byte 11 (reserved then, a risk profile since version 2) is not
+    /// 0: version 1 files were all made under `paper-text`.
+    Version1Profile {
+        /// The byte.
+        found: u8,
+    },
 }
 
 impl FileError {
@@ -268,7 +290,9 @@ impl FileError {
             FileError::ShortRecord { index, .. }
             | FileError::RecordChecksum { index, .. }
             | FileError::ObstacleCount { index, .. }
-            | FileError::Hits { index, .. } => Some(index),
+            | FileError::Hits { index, .. }
+            | FileError::BadRecord { index, .. }
+            | FileError::Padding { index, .. } => Some(index),
             _ => None,
         }
     }
@@ -346,6 +370,15 @@ impl fmt::Display for FileError {
                 write!(f, "N_obst = {n_obst}, must be 1..=3")
             }
             FileError::Hits { hits, cells, .. } => write!(f, "{hits} hits of {cells} grid cells"),
+            FileError::BadRecord { error, .. } => write!(f, "not a valid scenario: {error}"),
+            FileError::Padding { at, .. } => write!(
+                f,
+                "byte {at} is not 0 (the format's reserved byte and unused obstacle slots are 0)"
+            ),
+            FileError::Version1Profile { found } => write!(
+                f,
+                "header: format version 1 predates risk profiles, so byte 11 must be 0 (paper-text), not {found}"
+            ),
         }
     }
 }
@@ -544,6 +577,9 @@ impl Header {
         }
         let [kind, profile] = bytes::<2>(b, 10);
         let kind = FileKind::from_byte(kind).ok_or(FileError::UnknownKind { found: kind })?;
+        if version == 1 && profile != 0 {
+            return Err(FileError::Version1Profile { found: profile });
+        }
         let name: [u8; MODEL_NAME_LEN] = bytes(b, 12);
         let model = name_of(&name)
             .and_then(ModelKind::from_name)
@@ -707,8 +743,9 @@ impl Record {
     }
 
     /// Decodes a record of a file with `header`; `index` only labels errors. Checks the length,
-    /// the CRC-32 (version 3 on), 1 ≤ N_obst ≤ 3 and hits ≤ the header's cells; the scenario
-    /// itself is checked by [`Record::scenario`].
+    /// the CRC-32 (version 3 on), 1 ≤ N_obst ≤ 3, hits ≤ the header's cells, zeros in the
+    /// reserved byte and the unused obstacle slots, and that the scenario is valid
+    /// ([`Record::scenario`]): a record is checked field by field whatever its checksum says.
     pub fn from_bytes(b: &[u8], index: u64, header: &Header) -> Result<Self, FileError> {
         let expected = header.record_len();
         if b.len() < expected {
@@ -739,6 +776,15 @@ impl Record {
         if u32::from(hits) > cells {
             return Err(FileError::Hits { index, hits, cells });
         }
+        // Zeros where the format has them: the reserved byte and the unused obstacle slots.
+        let unused = 12 + 16 * usize::from(n_obst);
+        let padding = core::iter::once(9).chain(unused..RECORD_DATA_LEN);
+        if let Some(at) = padding
+            .into_iter()
+            .find(|&at| b.get(at).is_some_and(|&v| v != 0))
+        {
+            return Err(FileError::Padding { index, at });
+        }
         let obstacles = core::array::from_fn(|k| {
             let at = 12 + 16 * k;
             Obstacle {
@@ -748,13 +794,18 @@ impl Record {
                 speed: f32_at(b, at + 12),
             }
         });
-        Ok(Record {
+        let record = Record {
             u0: f32_at(b, 0),
             r0: f32_at(b, 4),
             n_obst,
             hits,
             obstacles,
-        })
+        };
+        // Every field is checked, whatever the checksum says: the scenario must be valid.
+        record
+            .scenario()
+            .map_err(|error| FileError::BadRecord { index, error })?;
+        Ok(record)
     }
 }
 
@@ -896,6 +947,63 @@ mod tests {
             old.first_difference(&h).map(|d| d.field),
             Some("format version")
         );
+    }
+
+    /// Issue 29, class K: a record whose checksum holds is still checked field by field.
+    #[test]
+    fn records_are_checked_field_by_field_whatever_the_checksum() {
+        let h = header();
+        let o = Obstacle::new(1.0, -2.0, 3.0, 0.5).unwrap();
+        let r = Record {
+            u0: 1.5,
+            r0: -0.05,
+            n_obst: 2,
+            hits: 17,
+            obstacles: [o, o, Obstacle::default()],
+        };
+        assert_eq!(Record::from_bytes(&r.to_bytes(), 0, &h), Ok(r));
+        // Each patch is resealed (CRC recomputed), so only the field checks can catch it.
+        let patched = |at: usize, v: &[u8]| {
+            let mut b = r.to_bytes();
+            b[at..at + v.len()].copy_from_slice(v);
+            Record::from_bytes(&resealed(b), 9, &h)
+        };
+        assert!(matches!(
+            patched(0, &f32::NAN.to_le_bytes()),
+            Err(FileError::BadRecord { index: 9, .. })
+        ));
+        assert!(matches!(
+            patched(4, &f32::INFINITY.to_le_bytes()),
+            Err(FileError::BadRecord { .. })
+        ));
+        // Obstacle 1's x, then its speed (negative).
+        assert!(matches!(
+            patched(28, &f32::NAN.to_le_bytes()),
+            Err(FileError::BadRecord { .. })
+        ));
+        let negative = patched(12 + 16 + 12, &(-1.0f32).to_le_bytes());
+        assert!(
+            matches!(negative, Err(FileError::BadRecord { .. })),
+            "{negative:?}"
+        );
+        assert_eq!(
+            patched(9, &[1]),
+            Err(FileError::Padding { index: 9, at: 9 })
+        );
+        assert_eq!(
+            patched(50, &[7]),
+            Err(FileError::Padding { index: 9, at: 50 })
+        );
+        // A version 1 header holds 0 in byte 11 (it predates profiles).
+        let mut v1 = h.to_bytes();
+        v1[8..10].copy_from_slice(&1u16.to_le_bytes());
+        v1[76..78].copy_from_slice(&60u16.to_le_bytes());
+        let with = |profile: u8| Header::decode(&resealed_header(v1, 11, &[profile]));
+        assert_eq!(
+            with(0).map(|h| (h.version, h.profile)),
+            Ok((1, RiskProfile::PaperText))
+        );
+        assert_eq!(with(1), Err(FileError::Version1Profile { found: 1 }));
     }
 
     #[test]

@@ -915,3 +915,54 @@ fn fifos_and_devices_are_refused_as_inputs_without_blocking() {
         .success());
     refused(&["train", "--resume", run.to_str().unwrap()], "is a FIFO");
 }
+
+/// Issue 29, class K: a pool record holding NaN, infinity or a negative speed, or non-zero
+/// padding, behind a checksum recomputed to match, is refused by the readers with its file and
+/// record; the readers used to check only the checksum (`pool stats` exited 0).
+#[test]
+fn records_with_valid_checksums_are_still_checked_field_by_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let pool = dir.path().join("p.pool");
+    let p = pool.to_str().unwrap();
+    ok(&[
+        "pool",
+        "build",
+        "--model",
+        "point-mass",
+        "--size",
+        "50",
+        "--seed",
+        "3",
+        "--out",
+        p,
+    ]);
+    let good = std::fs::read(&pool).unwrap();
+    // Record 7's bytes `at..` replaced, its CRC-32 recomputed (header 96 bytes, records 64).
+    let edit = |at: usize, v: &[u8]| {
+        let mut b = good.clone();
+        let r = 96 + 7 * 64;
+        b[r + at..r + at + v.len()].copy_from_slice(v);
+        let crc = crc32fast::hash(&b[r..r + 60]);
+        b[r + 60..r + 64].copy_from_slice(&crc.to_le_bytes());
+        std::fs::write(&pool, b).unwrap();
+    };
+    for (at, value, why) in [
+        (0, f32::NAN.to_le_bytes().to_vec(), "not a valid scenario"),
+        (
+            12,
+            f32::INFINITY.to_le_bytes().to_vec(),
+            "not a valid scenario",
+        ),
+        (24, (-1.0f32).to_le_bytes().to_vec(), "not a valid scenario"),
+        (9, vec![1], "byte 9 is not 0"),
+    ] {
+        edit(at, &value);
+        let out = run(&["pool", "stats", p]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "byte {at}: {err}");
+        assert!(
+            err.contains(p) && err.contains("record 7") && err.contains(why),
+            "byte {at}: {err}"
+        );
+    }
+}
