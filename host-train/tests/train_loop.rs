@@ -449,3 +449,53 @@ fn curves_never_writes_over_a_run_it_reads() {
     assert!(curves(&tmp.path().join("c.png")).status.success());
     assert!(curves(&dir.join("compare.png")).status.success());
 }
+
+/// Issue 29, class E: the checkpoint records the scenarios by content, and a resume on another
+/// pool or validation set under the same path is refused naming the file (it continued
+/// silently); the very same files, rebuilt, resume.
+#[test]
+fn resume_refuses_another_pool_or_validation_set_under_the_same_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let cfg = config(&pool, &val, EnvKind::Scenarios, 400);
+    let dir = tmp.path().join("run");
+    run(&cfg, &dir, false, false).unwrap();
+    let more = TrainConfig {
+        steps: 800,
+        ..cfg.clone()
+    };
+    let (pool_bytes, val_bytes) = (std::fs::read(&pool).unwrap(), std::fs::read(&val).unwrap());
+    // Another seed's pool of the same size at the same path.
+    let mut other = BuildOptions::new(ModelKind::PointMass, 50_000, 4);
+    other.progress = false;
+    std::fs::remove_file(&pool).unwrap();
+    build_pool(&pool, &other).unwrap();
+    let err = format!("{:#}", run(&more, &dir, true, false).unwrap_err());
+    assert!(
+        err.contains("trained on another pool than") && err.contains(&*pool.to_string_lossy()),
+        "{err}"
+    );
+    assert!(err.contains("50000 records, CRC-32"), "{err}");
+    std::fs::write(&pool, &pool_bytes).unwrap();
+    // A validation set with one scenario fewer.
+    let file = ScenarioFile::open(&pool).unwrap();
+    let records = validation::from_pool(&file, 29, 4).unwrap();
+    validation::write(
+        &val,
+        ModelKind::PointMass,
+        RiskProfile::default(),
+        Grid::default(),
+        4,
+        &records,
+    )
+    .unwrap();
+    let err = format!("{:#}", run(&more, &dir, true, false).unwrap_err());
+    assert!(
+        err.contains("trained on another validation set than"),
+        "{err}"
+    );
+    // The files it was trained on: the resume goes on.
+    std::fs::write(&val, &val_bytes).unwrap();
+    let r = run(&more, &dir, true, false).unwrap();
+    assert_eq!(r.steps, 800);
+}

@@ -11,6 +11,7 @@ use crate::run_dir::{nan_as_null, MetricsRow, RunDir};
 use crate::td3::Td3;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
+use veer_host::scenario::format::Identity;
 
 const MAGIC: &[u8; 8] = b"VEERRUN2";
 const MAGIC_V1: &[u8; 8] = b"VEERRUN1";
@@ -31,11 +32,24 @@ pub(super) struct LoopState {
     pub loss_count: (u64, u64),
 }
 
+/// The scenarios a run trains and validates on, by content: a resume refuses other files under
+/// the same paths (a replaced pool would continue the run silently on other scenarios).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub(super) struct Inputs {
+    /// The pool's records the sampler draws from (`None` in the baseline box).
+    pub pool: Option<Identity>,
+    /// The validation set.
+    pub validation: Identity,
+}
+
 /// The JSON record of a version 2 checkpoint (its field names are the file format).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Saved {
     config: TrainConfig,
     progress: LoopState,
+    /// Absent in checkpoints written before it was recorded (then not checked on resume).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    inputs: Option<Inputs>,
 }
 
 /// A checkpoint read back.
@@ -44,14 +58,23 @@ pub(super) struct Checkpoint {
     pub state: LoopState,
     /// The configuration it was trained under (version 2 only).
     pub config: Option<TrainConfig>,
+    /// The scenarios it was trained and validated on, if the checkpoint records them.
+    pub inputs: Option<Inputs>,
 }
 
 /// Writes the checkpoint of `dir`, atomically.
-pub(super) fn save(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, state: &LoopState) -> Result<()> {
+pub(super) fn save(
+    dir: &RunDir,
+    cfg: &TrainConfig,
+    inputs: &Inputs,
+    td3: &Td3,
+    state: &LoopState,
+) -> Result<()> {
     let mut bytes = MAGIC.to_vec();
     let saved = Saved {
         config: cfg.clone(),
         progress: state.clone(),
+        inputs: Some(*inputs),
     };
     let json = serde_json::to_vec(&saved)?;
     bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
@@ -101,18 +124,23 @@ pub(super) fn load(dir: &RunDir) -> Result<Checkpoint> {
         .filter(|&e| e <= body.len())
         .with_context(|| format!("{name}: truncated (loop state of {len} bytes)"))?;
     let json = &body[16..end];
-    let (state, config) = if v1 {
+    let (state, config, inputs) = if v1 {
         let state: LoopState =
             serde_json::from_slice(json).with_context(|| format!("{name}: bad loop state"))?;
-        (state, None)
+        (state, None, None)
     } else {
         let saved: Saved =
             serde_json::from_slice(json).with_context(|| format!("{name}: bad loop state"))?;
-        (saved.progress, Some(saved.config))
+        (saved.progress, Some(saved.config), saved.inputs)
     };
     let td3 =
         Td3::from_checkpoint(&body[end..]).with_context(|| format!("{name}: bad TD3 state"))?;
-    Ok(Checkpoint { td3, state, config })
+    Ok(Checkpoint {
+        td3,
+        state,
+        config,
+        inputs,
+    })
 }
 
 #[cfg(test)]

@@ -6,11 +6,17 @@ use anyhow::{Context, Result};
 use std::sync::Arc;
 use veer_core::dynamics::Dynamics;
 use veer_host::env::{Env, Source};
+use veer_host::scenario::format::Identity;
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio};
 use veer_host::scenario::source::PoolSampler;
 
-/// The environment `cfg` asks for; its episodes draw from streams of `seed`.
-pub(super) fn open<D: Dynamics + Clone>(model: D, cfg: &TrainConfig, seed: u64) -> Result<Env<D>> {
+/// The environment `cfg` asks for, and the identity of the pool records it draws from (none in
+/// the box); its episodes draw from streams of `seed`.
+pub(super) fn open<D: Dynamics + Clone>(
+    model: D,
+    cfg: &TrainConfig,
+    seed: u64,
+) -> Result<(Env<D>, Option<Identity>)> {
     Ok(match cfg.env {
         EnvKind::Scenarios => {
             let pool = cfg
@@ -28,8 +34,10 @@ pub(super) fn open<D: Dynamics + Clone>(model: D, cfg: &TrainConfig, seed: u64) 
                 seed,
             )
             .with_context(|| format!("pool {}", pool.display()))?;
-            Env::new(model, Source::Scenarios(Arc::new(source)), seed)
+            let identity = source.identity()?;
+            let env = Env::new(model, Source::Scenarios(Arc::new(source)), seed);
+            (env, Some(identity))
         }
-        EnvKind::Baseline => Env::baseline(model, seed),
+        EnvKind::Baseline => (Env::baseline(model, seed), None),
     })
 }

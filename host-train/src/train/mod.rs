@@ -99,7 +99,14 @@ fn run<D: Dynamics + Clone + Sync>(
     )?;
     // The environment's streams come from a seed of their own, so that they never coincide with
     // TD3's (seeded with the run seed itself).
-    let mut env = env::open(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
+    let (mut env, pool) = env::open(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
+    let inputs = checkpoint::Inputs {
+        pool,
+        validation: validation.identity(),
+    };
+    if let Some(saved) = resumed.as_ref().and_then(|r| r.checkpoint.inputs) {
+        same_inputs(dir, cfg, &saved, &inputs)?;
+    }
     let resuming = resumed.is_some();
     let (mut td3, mut p) = learner(&model, cfg, resumed, threads)?;
     // Only now, with every input checked, does the run directory get its files: a run that
@@ -170,16 +177,16 @@ fn run<D: Dynamics + Clone + Sync>(
         }
         if stop.load(Ordering::SeqCst) {
             interrupted = true;
-            checkpoint::save(dir, cfg, &td3, &p)?;
+            checkpoint::save(dir, cfg, &inputs, &td3, &p)?;
             break;
         }
         if p.step >= next_checkpoint {
-            checkpoint::save(dir, cfg, &td3, &p)?;
+            checkpoint::save(dir, cfg, &inputs, &td3, &p)?;
             next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
         }
     }
     if !interrupted {
-        checkpoint::save(dir, cfg, &td3, &p)?;
+        checkpoint::save(dir, cfg, &inputs, &td3, &p)?;
         write_outputs(dir, cfg, &td3, &p)?;
         // Built without ONNX (`--no-default-features`): the weights file alone.
         #[cfg(feature = "onnx")]
@@ -217,6 +224,38 @@ pub(crate) fn check(cfg: &TrainConfig) -> Result<()> {
     }
     if let (EnvKind::Baseline, Some(n)) = (cfg.env, cfg.pool_records) {
         bail!("--pool-records {n} is for --env scenarios: the baseline environment has no pool");
+    }
+    Ok(())
+}
+
+/// A resume continues on the scenarios the run was trained and validated on: the same records
+/// under the paths in force, or it is refused naming the file.
+fn same_inputs(
+    dir: &RunDir,
+    cfg: &TrainConfig,
+    saved: &checkpoint::Inputs,
+    now: &checkpoint::Inputs,
+) -> Result<()> {
+    let differs = |what: &str, path: &std::path::Path, was: String, is: String| {
+        anyhow::anyhow!(
+            "the run in {} was trained on another {what} than {}: it used {was}, this file holds {is}; resume with the file it was trained on",
+            dir.path().display(),
+            path.display()
+        )
+    };
+    let show = |i: Option<veer_host::scenario::format::Identity>| {
+        i.map_or("no pool (the baseline box)".to_string(), |i| i.to_string())
+    };
+    if saved.pool != now.pool {
+        let path = cfg
+            .pool
+            .as_deref()
+            .unwrap_or(std::path::Path::new("(none)"));
+        return Err(differs("pool", path, show(saved.pool), show(now.pool)));
+    }
+    if saved.validation != now.validation {
+        let (was, is) = (saved.validation.to_string(), now.validation.to_string());
+        return Err(differs("validation set", &cfg.validation, was, is));
     }
     Ok(())
 }

@@ -21,6 +21,41 @@ pub use veer_core::scenario_file::{
     MAX_GRID_CELLS, MODEL_NAME_LEN, RECORD_DATA_LEN, RECORD_LEN,
 };
 
+/// What identifies the scenarios a run used: how many records, and the CRC-32 of their bytes
+/// (this build's record layout). A training records it in its checkpoint, and a resume refuses a
+/// pool or validation set that holds other scenarios under the same path (issue 29, class E).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Identity {
+    /// Records used.
+    pub records: u64,
+    /// CRC-32 of their bytes.
+    pub crc32: u32,
+}
+
+impl Identity {
+    /// The identity of `records`, in order.
+    pub fn of(records: impl IntoIterator<Item = Record>) -> Self {
+        let mut h = crc32fast::Hasher::new();
+        let mut n = 0;
+        for r in records {
+            // The data bytes only: a CRC over data followed by its own CRC is the same constant
+            // for every data, so hashing whole records would identify nothing but their count.
+            h.update(r.to_bytes().get(..RECORD_DATA_LEN).unwrap_or(&[]));
+            n += 1;
+        }
+        Identity {
+            records: n,
+            crc32: h.finalize(),
+        }
+    }
+}
+
+impl std::fmt::Display for Identity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} records, CRC-32 {:08x}", self.records, self.crc32)
+    }
+}
+
 /// Everything that can be wrong with a scenario file.
 #[derive(Debug, thiserror::Error)]
 pub enum FormatError {

@@ -18,7 +18,9 @@
 //! [`ScenarioSet::truncate`] keeps a prefix (`--limit`); a validation set's records are shuffled
 //! when it is made, so any prefix is a representative subset.
 
-use super::format::{self, check_rules, FileKind, FormatError, Header, ReadRules, Record, MAGIC};
+use super::format::{
+    self, check_rules, FileKind, FormatError, Header, Identity, ReadRules, Record, MAGIC,
+};
 use super::jsonl::{self, JsonlError};
 use super::pool::{self, ScenarioFile};
 use crate::input::Limit;
@@ -233,6 +235,11 @@ impl ScenarioSet {
             scenarios,
             warnings,
         })
+    }
+
+    /// The identity of its scenarios (what a resumed training checks).
+    pub fn identity(&self) -> Identity {
+        Identity::of(self.records().iter().copied())
     }
 
     /// Where the set came from.

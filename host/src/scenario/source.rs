@@ -14,7 +14,7 @@
 //! `Preset::collides` with the agent nor with any earlier obstacle), then heading
 //! U[0, 2π) and speed U[preset.obstacle_speed].
 
-use super::format::FormatError;
+use super::format::{FormatError, Identity};
 use super::pool::ScenarioFile;
 use super::rng::{stream, uniform, unit};
 use super::sampler::{CrDistribution, Draw, ObstacleRatio, PoolIndex, Sampler, SamplerError};
@@ -34,6 +34,8 @@ pub struct PoolSampler {
     pool: ScenarioFile,
     sampler: Sampler,
     seed: u64,
+    /// The records the sampler draws from (the pool's first ones).
+    records: u64,
 }
 
 impl PoolSampler {
@@ -49,13 +51,20 @@ impl PoolSampler {
     ) -> Result<Self, SamplerError> {
         let pool = ScenarioFile::open_expecting(path, None, Some(model), profile)
             .map_err(|e| e.in_file("pool", path))?;
-        let index = PoolIndex::build_first(&pool, records.unwrap_or(pool.len()))?;
+        let records = records.unwrap_or(pool.len());
+        let index = PoolIndex::build_first(&pool, records)?;
         let sampler = Sampler::new(index, cr, ratio, seed)?;
         Ok(PoolSampler {
             pool,
             sampler,
             seed,
+            records,
         })
+    }
+
+    /// The identity of the records it draws from (what a resumed training checks).
+    pub fn identity(&self) -> Result<Identity, FormatError> {
+        self.pool.identity(self.records)
     }
 
     /// The CR grid's cells (CR = hits / cells).
