@@ -2,12 +2,32 @@
 //! `veer-train train`'s defaults in one place ([`TrainConfig::new`]).
 
 use crate::td3::Hyperparameters;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use veer_core::preset::RiskProfile;
 use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
+
+/// The key of a config file that says how its relative paths resolve ([`TrainConfig::read`]).
+const PATHS_KEY: &str = "paths";
+/// Its one value: relative to the file's own directory.
+const PATHS_RELATIVE: &str = "relative to this file";
+
+/// `p` with `.` dropped and `..` applied lexically (no file system access, symlinks kept).
+pub(crate) fn clean(p: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::ParentDir if out.parent().is_some() => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
 
 /// Which training environment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -90,12 +110,54 @@ impl TrainConfig {
         }
     }
 
-    /// Reads a config file (TOML, as a run's `config.toml`).
+    /// Reads a config file (TOML, as a run's `config.toml`). Relative paths in it are relative
+    /// to the working directory, or, in a file that says `paths = "relative to this file"` (every
+    /// `config.toml` veer-train writes), to the file's own directory.
     pub fn read(path: &Path) -> Result<Self> {
         let text = input::read_to_string(path, Limit::CONFIG)
             .with_context(|| format!("reading {}", path.display()))?;
-        toml::from_str(&text)
-            .with_context(|| format!("{} is not a valid training config", path.display()))
+        let invalid = || format!("{} is not a valid training config", path.display());
+        let mut table: toml::Table = toml::from_str(&text).with_context(invalid)?;
+        let relative_to_file = match table.remove(PATHS_KEY) {
+            None => false,
+            Some(toml::Value::String(s)) if s == PATHS_RELATIVE => true,
+            Some(v) => bail!(
+                "{}: {PATHS_KEY} = {v}: the one value is \"{PATHS_RELATIVE}\"",
+                path.display()
+            ),
+        };
+        let mut cfg: TrainConfig = table.try_into().with_context(invalid)?;
+        if relative_to_file {
+            let base = path.parent().unwrap_or(Path::new(""));
+            cfg.pool = cfg.pool.map(|p| base.join(p));
+            cfg.validation = base.join(&cfg.validation);
+        }
+        Ok(cfg)
+    }
+
+    /// The TOML of this config for a file in `dir` (a run's `config.toml`): the pool and
+    /// validation paths given relative (to the working directory) are written relative to
+    /// `dir`, marked by `paths = "relative to this file"`, so the run directory can be resumed
+    /// from anywhere and moved together with its inputs; absolute paths stay absolute.
+    pub fn to_toml_in(&self, dir: &Path) -> Result<String> {
+        let from_dir = |p: &Path| -> Result<PathBuf> {
+            if p.is_absolute() {
+                return Ok(p.to_path_buf());
+            }
+            let (p, d) = (
+                clean(&std::path::absolute(p)?),
+                clean(&std::path::absolute(dir)?),
+            );
+            pathdiff::diff_paths(&p, &d)
+                .with_context(|| format!("{} has no path relative to {}", p.display(), d.display()))
+        };
+        let mut cfg = self.clone();
+        cfg.pool = cfg.pool.as_deref().map(from_dir).transpose()?;
+        cfg.validation = from_dir(&cfg.validation)?;
+        let mut table = toml::Table::new();
+        table.insert(PATHS_KEY.into(), PATHS_RELATIVE.into());
+        table.extend(toml::Table::try_from(&cfg)?);
+        Ok(toml::to_string(&table)?)
     }
 
     /// This config with the values of `set` in place of its own, key by key (the flags of

@@ -148,7 +148,7 @@ impl RunDir {
         let text = format!(
             "# veer-train {} — the exact configuration of this run\n{}",
             env!("CARGO_PKG_VERSION"),
-            toml::to_string(cfg)?
+            cfg.to_toml_in(self.path())?
         );
         self.write(Self::CONFIG, text.as_bytes())
     }

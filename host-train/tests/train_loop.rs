@@ -499,3 +499,67 @@ fn resume_refuses_another_pool_or_validation_set_under_the_same_path() {
     let r = run(&more, &dir, true, false).unwrap();
     assert_eq!(r.steps, 800);
 }
+
+/// Issue 29, class E: a run's `config.toml` holds the relative paths it was given relative to
+/// the run directory, so the run resumes from any working directory (it said
+/// "../point-mass.val: No such file or directory" from another one); absolute paths stay absolute.
+#[test]
+fn a_run_resumes_from_another_working_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let work = tmp.path().join("work");
+    std::fs::create_dir_all(work.join("data")).unwrap();
+    let (pool, val) = fixtures(&work.join("data"));
+    let exe = env!("CARGO_BIN_EXE_veer-train");
+    let train = |cwd: &Path, args: &[&str]| {
+        let out = std::process::Command::new(exe)
+            .current_dir(cwd)
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{args:?} in {}: {err}", cwd.display());
+    };
+    let base = [
+        "train",
+        "--model",
+        "point-mass",
+        "--steps",
+        "400",
+        "--quiet",
+    ];
+    let rel = [
+        &base[..],
+        &["--pool", "data/pm.pool", "--validation", "data/pm.val"],
+    ]
+    .concat();
+    train(&work, &[&rel[..], &["--out", "runs/r1"]].concat());
+    let config = std::fs::read_to_string(work.join("runs/r1/config.toml")).unwrap();
+    assert!(
+        config.contains("paths = \"relative to this file\""),
+        "{config}"
+    );
+    assert!(config.contains("pool = \"../../data/pm.pool\""), "{config}");
+    assert!(
+        config.contains("validation = \"../../data/pm.val\""),
+        "{config}"
+    );
+    // Resumed from the run directory itself, and from the file system's root.
+    let more = ["train", "--resume", ".", "--steps", "600", "--quiet"];
+    train(&work.join("runs/r1"), &more);
+    let r1 = work.join("runs/r1");
+    let r1 = r1.to_str().unwrap();
+    train(
+        Path::new("/"),
+        &["train", "--resume", r1, "--steps", "800", "--quiet"],
+    );
+    // Given absolute, written absolute.
+    let (p, v) = (pool.to_str().unwrap(), val.to_str().unwrap());
+    let abs = [
+        &base[..],
+        &["--pool", p, "--validation", v, "--out", "runs/r2"],
+    ]
+    .concat();
+    train(&work, &abs);
+    let config = std::fs::read_to_string(work.join("runs/r2/config.toml")).unwrap();
+    assert!(config.contains(&format!("pool = \"{p}\"")), "{config}");
+}

@@ -66,7 +66,7 @@ pub mod slurm;
 mod table;
 mod two_way;
 
-use crate::config::TrainConfig;
+use crate::config::{clean, TrainConfig};
 use crate::run_dir::RunDir;
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -279,8 +279,8 @@ impl Study {
                 Ok((
                     kind,
                     Inputs {
-                        validation: clean(&here.join(&i.validation)),
-                        pool: i.pool.as_ref().map(|p| (clean(&here.join(p)), build)),
+                        validation: local(&here, &i.validation),
+                        pool: i.pool.as_ref().map(|p| (local(&here, p), build)),
                         as_written: (i.validation.clone(), i.pool.clone()),
                     },
                 ))
@@ -434,18 +434,20 @@ impl Study {
 
 /// `a/b/../c` as `a/c`: the paths printed and stored stay readable (lexically, as the study file
 /// means them; a symlinked directory is not followed).
-fn clean(p: &Path) -> PathBuf {
-    let mut out = PathBuf::new();
-    for c in p.components() {
-        match c {
-            std::path::Component::ParentDir if out.parent().is_some() => {
-                out.pop();
-            }
-            std::path::Component::CurDir => {}
-            c => out.push(c),
-        }
+/// An input path of the study file (relative to the file's directory `here`, or absolute) as the
+/// runs use it: relative to the working directory if given relative, so that each run's
+/// `config.toml` can say it relative to the run directory (`TrainConfig::to_toml_in`) and the
+/// study's directory stays movable with its inputs; absolute if given absolute.
+fn local(here: &Path, p: &Path) -> PathBuf {
+    let at = clean(&here.join(p));
+    if p.is_absolute() {
+        return at;
     }
-    out
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| pathdiff::diff_paths(&at, clean(&cwd)))
+        .filter(|r| !r.as_os_str().is_empty())
+        .unwrap_or(at)
 }
 
 /// `done.json` of a run directory, if it is there, reads and holds ratios a run can have

@@ -273,11 +273,21 @@ fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
     let saved = dir.config()?;
     let checkpoint = checkpoint::load(dir)?;
     let trained = checkpoint.config.clone().unwrap_or(saved);
-    let want = TrainConfig {
+    let mut want = TrainConfig {
         steps: cfg.steps,
         qat_from: cfg.qat_from,
         ..trained.clone()
     };
+    // The pool and validation set are held by content where the checkpoint records it
+    // (`same_inputs`), else by the file they name: the same path spelt from another directory
+    // (config.toml's paths are relative to the run directory) is the same input.
+    let at = |p: &std::path::Path| std::path::absolute(p).map(|p| config::clean(&p)).ok();
+    let same_files = cfg.pool.as_deref().map(at) == want.pool.as_deref().map(at)
+        && at(&cfg.validation) == at(&want.validation);
+    if checkpoint.inputs.is_some() || same_files {
+        want.pool.clone_from(&cfg.pool);
+        want.validation.clone_from(&cfg.validation);
+    }
     if let Some((key, here, there)) = config::difference(cfg, &want) {
         bail!(
             "the run in {} was trained with {key} = {there}, but {here} is in force ({} or the flags): resume with the configuration it was trained under (only --steps may grow, --qat-from may move)",
