@@ -483,7 +483,7 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
                 &path,
                 &veer_host::plot::TrajectoryPlot {
                     title,
-                    r_coll: set.preset().r_coll,
+                    collision_distance: set.preset().collision_distance(),
                     trace: &rows,
                 },
             )?;

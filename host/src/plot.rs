@@ -284,17 +284,19 @@ impl StepsFigure<'_> {
 pub struct TrajectoryPlot<'a> {
     /// Panel title (scenario, outcome).
     pub title: String,
-    /// R_coll, m (disks of radius R_coll around agent and obstacles).
-    pub r_coll: f32,
+    /// The collision distance, m (`Preset::collision_distance`: R_coll under `authors`,
+    /// 2·R_coll under `paper-text`). Agent and obstacles get disks of half that radius, so two
+    /// disks overlap exactly when the centres are closer than the collision distance.
+    pub collision_distance: f32,
     /// The samples, one per control step.
     pub trace: &'a [crate::eval::TraceRow],
 }
 
-/// The paper's scenario figure: agent (blue) and obstacles (grey) paths, with their collision
-/// disks at four moments (start, ⅓, ⅔, end), darker with time.
+/// The paper's scenario figure: agent (blue) and obstacles (grey) paths, with their disks at
+/// four moments (start, ⅓, ⅔, end), darker with time; disks that overlap are a collision.
 pub fn trajectories(path: &Path, plot: &TrajectoryPlot<'_>) -> Result<(), PlotError> {
     let t = plot.trace;
-    let r = f64::from(plot.r_coll);
+    let r = 0.5 * f64::from(plot.collision_distance);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for row in t {
         for (x, y) in std::iter::once((row.agent.pose.x, row.agent.pose.y))

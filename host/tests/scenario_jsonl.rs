@@ -143,7 +143,8 @@ fn writers_refuse_what_readers_refuse() {
     let e =
         veer_host::scenario::pool::write_scenario_file(&out, &header, &[good, bad]).unwrap_err();
     assert!(
-        e.to_string().starts_with("record 1: state u is not finite"),
+        e.to_string()
+            .starts_with("record 1: not a valid scenario: state u is not finite"),
         "{e}"
     );
     assert!(!out.exists());
@@ -163,7 +164,8 @@ fn writers_refuse_what_readers_refuse() {
     std::fs::write(&out, &bytes).unwrap();
     let e = jsonl::export(&ScenarioFile::open(&out).unwrap(), &js).unwrap_err();
     assert!(
-        e.to_string().contains("record 1: state u is not finite"),
+        e.to_string()
+            .contains("record 1: not a valid scenario: state u is not finite"),
         "{e}"
     );
     assert!(!js.exists());

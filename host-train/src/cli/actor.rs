@@ -90,7 +90,7 @@ pub(super) fn eval(a: EvalArgs) -> Result<()> {
         veer_host::output::create_dir(&dir)?;
         // The file's own collision distance (its header's preset; with --accept-file-preset it
         // may differ from the one in force).
-        let r_coll = set
+        let collision_distance = set
             .header()
             .map_or(set.preset(), |h| h.preset())
             .collision_distance();
@@ -110,7 +110,7 @@ pub(super) fn eval(a: EvalArgs) -> Result<()> {
                 &path,
                 &veer_host::plot::TrajectoryPlot {
                     title,
-                    r_coll,
+                    collision_distance,
                     trace: &trace,
                 },
             )?;
