@@ -16,6 +16,7 @@
 //! - [`input`]: reading input files within bounds (regular files only, each format's largest
 //!   size).
 //! - [`output`]: writing output files atomically, and standard output.
+//! - [`progress`]: the progress bars' style.
 //! - [`lock`]: one writer per run directory, study directory or pool.
 //! - `plot` (feature `plot`): PNG figures (plotters).
 
@@ -32,4 +33,5 @@ pub mod model;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
+pub mod progress;
 pub mod scenario;

@@ -347,9 +347,9 @@ fn progress_bar(show: Show<'_>, steps: u64, at: u64) -> Result<indicatif::Progre
     }
     let b = indicatif::ProgressBar::new(steps);
     b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} steps {per_sec} · {msg}",
-        )?
+        veer_host::progress::style(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} steps {rate}/s · {msg}",
+        )
         .progress_chars("=> "),
     );
     b.set_position(at);

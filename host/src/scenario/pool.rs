@@ -20,7 +20,7 @@ use super::generator::Generator;
 use crate::input::{self, Limit};
 use crate::model::ModelKind;
 use crate::with_model;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use memmap2::Mmap;
 use rayon::prelude::*;
 use std::fs::{File, OpenOptions};
@@ -227,18 +227,9 @@ fn build_with<D: Dynamics + Sync>(
         })?;
     let bar = if opts.progress {
         let bar = ProgressBar::new(opts.size);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} ({rate} scenarios/s, ETA {eta})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .with_key(
-                "rate",
-                |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(w, "{:.0}", s.per_sec());
-                },
-            ),
-        );
+        bar.set_style(crate::progress::style(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} ({rate} scenarios/s, ETA {eta})",
+        ));
         bar.set_position(have);
         bar.reset_eta();
         bar
