@@ -966,3 +966,93 @@ fn records_with_valid_checksums_are_still_checked_field_by_field() {
         );
     }
 }
+
+/// Issue 29, class F: errors name the file, its record and the field. A pool record holding
+/// NaN (CRC recomputed) is named as record 7 of that pool by `scenarios export`, `validation
+/// build` (it said "record 670", its own output's index) and `train` (it said "pool record
+/// 5032 …" mid-run and left a run directory holding only config.toml); a broken config.toml
+/// is named with its line.
+#[test]
+fn errors_name_the_file_the_record_and_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let (pool, val) = (
+        d("bad.pool"),
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../data/point-mass.val"),
+    );
+    ok(&[
+        "pool",
+        "build",
+        "--model",
+        "point-mass",
+        "--size",
+        "2000",
+        "--seed",
+        "3",
+        "--out",
+        &pool,
+    ]);
+    let mut b = std::fs::read(&pool).unwrap();
+    let r = 96 + 7 * 64;
+    b[r..r + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let crc = crc32fast::hash(&b[r..r + 60]);
+    b[r + 60..r + 64].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(&pool, b).unwrap();
+    let named = |args: &[&str]| {
+        let out = run(args);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        let want = format!("pool {pool}: record 7: not a valid scenario: state u is not finite");
+        assert!(err.contains(&want), "{args:?}: `{want}` not in: {err}");
+        assert_eq!(
+            err.matches(&pool).count(),
+            1,
+            "{args:?}: the path twice: {err}"
+        );
+    };
+    named(&["scenarios", "export", &pool, "--out", &d("x.jsonl")]);
+    named(&[
+        "validation",
+        "build",
+        "--model",
+        "point-mass",
+        "--pool",
+        &pool,
+        "--size",
+        "300",
+        "--seed",
+        "4",
+        "--out",
+        &d("v.val"),
+    ]);
+    let run_dir = d("run");
+    named(&[
+        "train",
+        "--model",
+        "point-mass",
+        "--pool",
+        &pool,
+        "--validation",
+        val,
+        "--steps",
+        "3000",
+        "--out",
+        &run_dir,
+    ]);
+    assert!(
+        !Path::new(&run_dir).exists(),
+        "a run that cannot start leaves nothing"
+    );
+    // A broken config.toml on resume: the file and the line.
+    std::fs::create_dir(&run_dir).unwrap();
+    std::fs::write(Path::new(&run_dir).join("config.toml"), "steps = = 1\n").unwrap();
+    let out = run(&["train", "--resume", &run_dir]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "{run_dir}/config.toml is not a valid training config"
+        )) && err.contains("line 1"),
+        "{err}"
+    );
+}

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use veer_core::dynamics::Dynamics;
 use veer_host::env::{Env, Source};
 use veer_host::scenario::format::Identity;
-use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio};
+use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, SamplerError};
 use veer_host::scenario::source::PoolSampler;
 
 /// The environment `cfg` asks for, and the identity of the pool records it draws from (none in
@@ -33,7 +33,11 @@ pub(super) fn open<D: Dynamics + Clone>(
                 cfg.pool_records,
                 seed,
             )
-            .with_context(|| format!("pool {}", pool.display()))?;
+            .map_err(|e| match e {
+                // Reading errors name the pool (and record) already.
+                SamplerError::Format(_) => anyhow::Error::new(e),
+                e => anyhow::Error::new(e).context(format!("pool {}", pool.display())),
+            })?;
             let identity = source.identity()?;
             let env = Env::new(model, Source::Scenarios(Arc::new(source)), seed);
             (env, Some(identity))
