@@ -38,6 +38,22 @@ fn main() {
             &val[..HEADER_LEN + 12 * RECORD_LEN],
         );
     }
+    // Every committed study file.
+    let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies");
+    let mut files: Vec<_> = fs::read_dir(&studies)
+        .expect("studies/")
+        .map(|e| e.expect("an entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    for f in files {
+        let name = f
+            .file_name()
+            .expect("a file name")
+            .to_string_lossy()
+            .into_owned();
+        put("study_toml", &name, &fs::read(&f).expect("a study file"));
+    }
     put(
         "jsonl",
         "two.jsonl",

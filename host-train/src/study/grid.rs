@@ -36,12 +36,14 @@ pub(super) fn expand(
     let mut axes = Vec::new();
     flatten_axes("", grid, &mut axes).with_context(|| format!("{}", file.display()))?;
     let mut runs: Vec<Run> = Vec::new();
-    let total: usize = axes.iter().map(|(_, v)| v.len()).product();
-    ensure!(
-        total <= 100_000,
-        "{}: the grid has {total} runs, at most 100000",
-        file.display()
-    );
+    // Checked: axes of 10⁵ values each multiply past usize.
+    let total = axes
+        .iter()
+        .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
+        .filter(|&n| n <= 100_000);
+    let Some(total) = total else {
+        bail!("{}: the grid has more than 100000 runs", file.display());
+    };
     for i in 0..total {
         // Train's defaults (paths empty until the model's inputs are attached).
         let mut table = toml::Table::try_from(TrainConfig::new(ModelKind::PointMass))?;
@@ -270,6 +272,40 @@ mod tests {
         )
         .unwrap();
         Study::load(&file, None).unwrap()
+    }
+
+    /// Found while writing the `study_toml` fuzz target: a product of axis lengths past usize
+    /// (five axes of 10⁵ values) overflowed (a panic in debug builds) instead of being refused.
+    #[test]
+    fn grids_too_large_to_count_are_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let file = tmp.path().join("s.toml");
+        let load = |axes: &str| {
+            let text = format!(
+                "name = \"t\"\n[base]\nmodel = \"point-mass\"\nsteps = 1000\n\
+                 [inputs.point-mass]\nvalidation = \"v.val\"\npool = \"p.pool\"\n[axes]\n{axes}"
+            );
+            format!("{:#}", Study::parse(&text, &file, None).unwrap_err())
+        };
+        let huge = (0..5)
+            .map(|k| {
+                format!(
+                    "{} = \"1..=100000\"\n",
+                    [
+                        "seed",
+                        "steps",
+                        "validate_every",
+                        "checkpoint_every",
+                        "td3.warmup_steps"
+                    ][k]
+                )
+            })
+            .collect::<String>();
+        assert!(
+            load(&huge).contains("more than 100000 runs"),
+            "{}",
+            load(&huge)
+        );
     }
 
     #[test]

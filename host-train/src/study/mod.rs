@@ -239,7 +239,13 @@ impl Study {
     pub fn load(file: &Path, dir: Option<&Path>) -> Result<Study> {
         let text = input::read_to_string(file, Limit::CONFIG)
             .with_context(|| format!("reading study file {}", file.display()))?;
-        let f: StudyFile = toml::from_str(&text)
+        Self::parse(&text, file, dir)
+    }
+
+    /// [`Study::load`] on the text of the study file `file` (whose directory its relative paths
+    /// are relative to; the file itself is not read). The `study_toml` fuzz target's entry.
+    pub fn parse(text: &str, file: &Path, dir: Option<&Path>) -> Result<Study> {
+        let f: StudyFile = toml::from_str(text)
             .with_context(|| format!("{} is not a valid study file", file.display()))?;
         let file = clean(&std::path::absolute(file)?);
         let here = file.parent().unwrap_or(Path::new("/")).to_path_buf();
