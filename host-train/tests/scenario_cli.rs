@@ -1056,3 +1056,80 @@ fn errors_name_the_file_the_record_and_the_field() {
         "{err}"
     );
 }
+
+/// Issue 29, class G: a signal during a write removes the temporary on its way out. SIGINT (and
+/// SIGTERM) while `scenarios export` writes `.big.jsonl.tmp-PID` used to leave it (92 MB in
+/// the probe); now the command exits 130 (143) with nothing left beside the output.
+#[cfg(unix)]
+#[test]
+fn a_signal_during_a_write_leaves_no_temporary() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let pool = dir.path().join("big.pool");
+    let p = pool.to_str().unwrap();
+    // paper-text: 2·10⁵ scenarios in about a second, a JSON Lines export of ≈ 60 MB.
+    ok(&[
+        "pool",
+        "build",
+        "--model",
+        "point-mass",
+        "--profile",
+        "paper-text",
+        "--size",
+        "200000",
+        "--seed",
+        "1",
+        "--out",
+        p,
+    ]);
+    let mut checked = 0;
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let out = dir.path().join("big.jsonl");
+        let child = Command::new(env!("CARGO_BIN_EXE_veer-train"))
+            .args(["scenarios", "export", "--profile", "paper-text", p, "--out"])
+            .arg(&out)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let temps = || {
+            std::fs::read_dir(dir.path())
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .filter(|e| {
+                    e.file_name()
+                        .to_string_lossy()
+                        .starts_with(".big.jsonl.tmp-")
+                })
+                .count()
+        };
+        // Wait until the temporary is being written, then signal.
+        let start = Instant::now();
+        while temps() == 0 {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "no temporary appeared"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let kill = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+        let done = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&done.stderr);
+        if done.status.success() {
+            // The export finished before the signal arrived: nothing to check this round.
+            eprintln!("export finished before SIG{signal}");
+            continue;
+        }
+        assert_eq!(done.status.code(), Some(code), "SIG{signal}: {err}");
+        assert_eq!(temps(), 0, "SIG{signal} left a temporary");
+        assert!(!out.exists(), "SIG{signal}: a partial output");
+        checked += 1;
+    }
+    assert!(
+        checked > 0,
+        "every export ended before its signal: make the pool larger"
+    );
+}

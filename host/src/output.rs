@@ -47,6 +47,49 @@ fn other(path: &Path, message: String) -> OutputError {
     fail(path, std::io::Error::other(message))
 }
 
+/// Temporaries this process is writing now, for [`remove_live_temps`].
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A temporary file while it is written: registered for [`remove_live_temps`] (a command's
+/// signal path), forgotten when dropped (by then the writer has renamed or removed it).
+#[derive(Debug)]
+pub struct LiveTemp(PathBuf);
+
+impl LiveTemp {
+    /// Registers `path`.
+    pub fn new(path: PathBuf) -> Self {
+        live().push(path.clone());
+        LiveTemp(path)
+    }
+
+    /// The temporary's path.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for LiveTemp {
+    fn drop(&mut self) {
+        let mut l = live();
+        if let Some(i) = l.iter().position(|p| *p == self.0) {
+            l.swap_remove(i);
+        }
+    }
+}
+
+/// Removes every temporary being written ([`LiveTemp`]): what a command does when a signal
+/// stops it, so that a Ctrl-C during `scenarios export` leaves no `.NAME.tmp-PID` behind.
+pub fn remove_live_temps() {
+    for p in live().drain(..) {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 /// A temporary name beside `path` (same directory, so a rename onto `path` is atomic), ending in
 /// `suffix`: `.NAME.tmp-PID[SUFFIX]`. Temporaries of `path` left by processes that no longer run
 /// (killed mid-write) are removed first ([`sweep_stale_temps`]).
@@ -216,19 +259,20 @@ pub fn write_atomically(
                 .map_err(|e| fail(path, e))
         }
         Target::Replace(real) => {
-            let tmp = temp_beside(&real, "");
+            let live = LiveTemp::new(temp_beside(&real, ""));
+            let tmp = live.path();
             let result = (|| -> std::io::Result<()> {
-                let file = File::create(&tmp)?;
+                let file = File::create(tmp)?;
                 {
                     let mut w = BufWriter::new(&file);
                     fill(&mut w)?;
                     w.flush()?;
                 }
                 file.sync_all()?;
-                std::fs::rename(&tmp, &real)
+                std::fs::rename(tmp, &real)
             })();
             result.map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
+                let _ = std::fs::remove_file(tmp);
                 fail(path, e)
             })
         }

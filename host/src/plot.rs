@@ -170,17 +170,18 @@ fn render_png(
     // The bitmap encoder picks the format from the extension, so the temp name keeps `.png`.
     // Rendered to a temporary file, then written by the output rule (crate::output), so a
     // device or a symlink given as the PNG path is written, not replaced.
-    let tmp = crate::output::temp_beside(path, ".png");
+    let live = crate::output::LiveTemp::new(crate::output::temp_beside(path, ".png"));
+    let tmp = live.path();
     let result = (|| -> Result<Vec<u8>, Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
+        let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
         draw(&root)?;
         root.present()?;
         drop(root);
-        Ok(std::fs::read(&tmp)?)
+        Ok(std::fs::read(tmp)?)
     })()
     .map_err(|e| err(e.to_string()));
-    let _ = std::fs::remove_file(&tmp);
+    let _ = std::fs::remove_file(tmp);
     let png = result?;
     crate::output::write_atomically(path, |w| std::io::Write::write_all(w, &png))
         .map_err(|e| err(e.error.to_string()))

@@ -68,6 +68,23 @@ pub fn stop_flag(message: &'static str) -> Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
+/// For the commands without a checkpoint to write (all but `train`, `study run` and `study
+/// task`, which take [`stop_flag`]): on SIGINT, SIGTERM or SIGHUP, remove the temporary files
+/// being written (`veer_host::output::LiveTemp`) and exit with 128 + the signal, as the default
+/// action would, but leaving no `.NAME.tmp-PID` behind.
+pub fn remove_temps_on_signal() -> Result<()> {
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])
+        .context("installing the signal handler")?;
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            veer_host::output::remove_live_temps();
+            eprintln!("\nstopped by {}", signal_name(signal));
+            std::process::exit(128 + signal);
+        }
+    });
+    Ok(())
+}
+
 /// A long job stopped by a signal with its checkpoint written: the exit status is the shell's
 /// 128 + the signal (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP), so that a script or a
 /// scheduler can tell it from a finished job (0) and a failed one (1).

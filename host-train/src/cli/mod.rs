@@ -70,6 +70,13 @@ enum Command {
 /// Runs the command `cli` names.
 pub fn run(cli: Cli) -> Result<()> {
     use scenarios::{PoolCmd, ScenariosCmd, ValidationCmd};
+    let checkpoints = matches!(
+        cli.command,
+        Command::Train(_) | Command::Study(study::StudyCmd::Run(_) | study::StudyCmd::Task(_))
+    );
+    if !checkpoints {
+        args::remove_temps_on_signal()?;
+    }
     match cli.command {
         Command::Pool(PoolCmd::Build(a)) => scenarios::pool_build(a),
         Command::Pool(PoolCmd::Stats(a)) => scenarios::pool_stats(a),
