@@ -158,8 +158,16 @@ impl Summary {
         for (n, g) in self.per_n.iter().enumerate() {
             row(&format!("N_obst = {}", n + 1), g);
         }
+        // CR = 0 scenarios (pools hold them, validation sets do not) count in the first bin,
+        // which the table then calls [0,0.2].
+        let zero = self.results.iter().any(|r| r.hits == 0);
         for (b, g) in self.per_bin.iter().enumerate() {
-            row(&format!("CR {}", CR_BINS[b]), g);
+            let name = if b == 0 && zero {
+                "[0,0.2]"
+            } else {
+                CR_BINS[b]
+            };
+            row(&format!("CR {name}"), g);
         }
         out
     }
@@ -168,6 +176,28 @@ impl Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 29, class O: a table over CR = 0 scenarios names its first bin [0,0.2].
+    #[test]
+    fn the_first_bin_is_closed_when_it_holds_cr_zero() {
+        let result = |hits| EpisodeResult {
+            outcome: Outcome::Passed,
+            min_distance: 5.0,
+            time: 10.0,
+            n_obst: 1,
+            hits,
+        };
+        let with = Summary::new(vec![result(0), result(30)], 121).table();
+        assert!(
+            with.contains("CR [0,0.2] ") && !with.contains("(0,0.2]"),
+            "{with}"
+        );
+        let without = Summary::new(vec![result(1), result(30)], 121).table();
+        assert!(
+            without.contains("CR (0,0.2] ") && !without.contains("[0,0.2]"),
+            "{without}"
+        );
+    }
 
     #[test]
     fn cr_bins_follow_the_paper() {
