@@ -348,10 +348,14 @@ fn default_cmd() -> Result<(), SimError> {
     Ok(())
 }
 
-/// `data/NAME` of the source checkout this binary was built from.
+/// `data/NAME` of the source checkout this binary was built from (the checkout's own path, so
+/// messages do not show `firmware-sim/../data`).
 fn shipped(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../data")
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    crate_dir
+        .parent()
+        .unwrap_or(crate_dir)
+        .join("data")
         .join(name)
 }
 

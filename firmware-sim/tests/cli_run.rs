@@ -409,3 +409,21 @@ fn negative_noise_levels_reach_the_range_check() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("out of range"), "{err}");
 }
+
+/// Issue 29, class O: the shipped files of the other models are named by the checkout's own
+/// path, not `firmware-sim/../data/…`.
+#[test]
+fn shipped_files_are_named_without_dot_dot() {
+    let out = veer_sim(&["run", "--model", "robot", "--limit", "5"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let first = text.lines().next().unwrap_or_default();
+    assert!(
+        first.contains("/data/robot.actor.q8") && !first.contains("/../"),
+        "{first}"
+    );
+}
