@@ -575,7 +575,7 @@ fn main() -> ExitCode {
         // The reader of our output went away (`| head`): nothing more is wanted.
         Err(e) if veer_host::output::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", veer_host::output::printable(&e.to_string()));
             ExitCode::FAILURE
         }
     }

@@ -22,7 +22,7 @@ fn main() -> ExitCode {
             ExitCode::from(e.downcast_ref::<Stopped>().map_or(1, Stopped::exit))
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", veer_host::output::printable(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     }

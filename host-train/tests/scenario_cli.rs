@@ -1133,3 +1133,18 @@ fn a_signal_during_a_write_leaves_no_temporary() {
         "every export ended before its signal: make the pool larger"
     );
 }
+
+/// Issue 29, class O: a control character in a file name is escaped in the error, not sent to
+/// the terminal raw.
+#[test]
+fn control_characters_in_names_are_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = dir.path().join("bad\u{1b}[31mname.val");
+    let out = run(&["pool", "stats", name.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !err.contains('\u{1b}') && err.contains("bad\\u{1b}[31mname.val"),
+        "{err:?}"
+    );
+}

@@ -47,6 +47,21 @@ fn other(path: &Path, message: String) -> OutputError {
     fail(path, std::io::Error::other(message))
 }
 
+/// `text` with its control characters other than newline and tab escaped (`\u{1b}`), for
+/// messages that quote file names or input: a name holding an escape sequence must not drive
+/// the terminal that reads the error.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// Temporaries this process is writing now, for [`remove_live_temps`].
 static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
