@@ -501,6 +501,11 @@ fn run_cmd(a: &RunArgs) -> Result<(), SimError> {
 fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
     let values = run::parse_grid(&a.sigma).map_err(|m| SimError::Usage(format!("--sigma: {m}")))?;
     let (actor, set) = load(&a.inputs)?;
+    // The output directory before the sweep, which takes minutes: a bad --out-dir is told at once.
+    veer_host::output::create_dir(&a.out_dir).map_err(|e| SimError::Io {
+        path: e.path,
+        error: e.error,
+    })?;
     let mut kinds = a.models.clone();
     kinds.dedup();
     outln!("{}, seed {}", describe(&actor, &set), a.inputs.seed);
@@ -513,10 +518,6 @@ fn sweep_cmd(a: &SweepArgs) -> Result<(), SimError> {
         )
     })?;
     out!("{}", run::sweep_table(&kinds, &values, &points));
-    veer_host::output::create_dir(&a.out_dir).map_err(|e| SimError::Io {
-        path: e.path,
-        error: e.error,
-    })?;
     let csv = a.out_dir.join("noise-sweep.csv");
     let png = a.out_dir.join("noise-sweep.png");
     run::write_text(&csv, &[&run::sweep_csv(&points)])?;

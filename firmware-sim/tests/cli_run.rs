@@ -427,3 +427,17 @@ fn shipped_files_are_named_without_dot_dot() {
         "{first}"
     );
 }
+
+/// Issue 29, class O: `sweep` checks its --out-dir before the sweep (it ran the whole sweep,
+/// minutes, and only then said the directory could not be made).
+#[test]
+fn sweep_checks_its_output_directory_first() {
+    let dir = scratch("sweep-out");
+    let file = dir.join("a-file");
+    fs::write(&file, b"x").unwrap();
+    let out = veer_sim(&["sweep", "--limit", "50", "--out-dir", s(&file)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("exists and is not a directory"), "{err}");
+    assert!(!err.contains("success ratio"), "the sweep ran first: {err}");
+}

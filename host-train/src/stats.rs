@@ -276,7 +276,14 @@ pub struct Gof {
     pub bins: usize,
 }
 
-/// P(χ²_df ≥ x) (df ≥ 1; NaN for df = 0, which [`chi_square`] never asks).
+impl Gof {
+    /// Whether there was a test: at least 2 bins after merging (or an impossible observation).
+    pub fn tested(&self) -> bool {
+        self.df > 0 || self.statistic.is_infinite()
+    }
+}
+
+/// P(χ²_df ≥ x) (df ≥ 1; NaN for df = 0).
 pub fn chi_square_sf(x: f64, df: usize) -> f64 {
     ChiSquared::new(df as f64).map_or(f64::NAN, |d| d.sf(x))
 }
@@ -284,7 +291,8 @@ pub fn chi_square_sf(x: f64, df: usize) -> f64 {
 /// Pearson's test of `observed` counts against the probabilities `expected` (same length, summing
 /// to 1 over the bins that can occur). Bins whose expected count is below 5 are merged into one
 /// (dropped if that merged bin still expects less than 5 and observed nothing). An observed
-/// count in a bin of probability 0 makes the statistic infinite (p = 0).
+/// count in a bin of probability 0 makes the statistic infinite (p = 0). Fewer than 2 bins
+/// after merging leave nothing to test: df = 0 and p = NaN ([`Gof::tested`] is false).
 pub fn chi_square(observed: &[u64], expected: &[f64]) -> Gof {
     let n: u64 = observed.iter().sum();
     let nf = n as f64;
@@ -310,14 +318,16 @@ pub fn chi_square(observed: &[u64], expected: &[f64]) -> Gof {
         stat += (rest_o as f64 - rest_e).powi(2) / rest_e;
         bins += 1;
     }
-    let df = bins.saturating_sub(1).max(1);
+    let df = bins.saturating_sub(1);
     Gof {
         statistic: stat,
         df,
-        p_value: if stat.is_finite() {
-            chi_square_sf(stat, df)
-        } else {
+        p_value: if !stat.is_finite() {
             0.0
+        } else if df == 0 {
+            f64::NAN
+        } else {
+            chi_square_sf(stat, df)
         },
         bins,
     }
@@ -492,5 +502,13 @@ mod tests {
         let bad = chi_square(&[3000, 3000, 4000], &p);
         assert!(bad.p_value < 1e-10);
         assert_eq!(chi_square(&[1, 0], &[0.0, 1.0]).p_value, 0.0);
+        // Issue 29, class O: 12 draws over 121 cells merge into one bin: no test (it said
+        // df = 1, p = 1).
+        let few = chi_square(&[1; 12], &[1.0 / 12.0; 12]);
+        assert!(
+            !few.tested() && few.df == 0 && few.p_value.is_nan(),
+            "{few:?}"
+        );
+        assert!(ok.tested());
     }
 }

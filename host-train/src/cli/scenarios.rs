@@ -379,10 +379,17 @@ pub(super) fn sample(a: Sample) -> Result<()> {
     let mut s = Sampler::new(index, &a.cr, &a.ratio, a.seed)?;
     let fit = SamplerFit::draw(&mut s, a.count, a.out.is_some());
     let g = fit.gof;
-    outln!(
-        "{} draws, {} {}: chi2 = {:.2}, df = {}, p = {:.4e} against the target (after renormalisation)",
-        a.count, a.cr, ratio_str(&a.ratio), g.statistic, g.df, g.p_value
-    );
+    if g.tested() {
+        outln!(
+            "{} draws, {} {}: chi2 = {:.2}, df = {}, p = {:.4e} against the target (after renormalisation)",
+            a.count, a.cr, ratio_str(&a.ratio), g.statistic, g.df, g.p_value
+        );
+    } else {
+        outln!(
+            "{} draws, {} {}: too few draws for a chi-square test against the target (every cell expects fewer than 5; draw more with --count)",
+            a.count, a.cr, ratio_str(&a.ratio)
+        );
+    }
     let nominal = a.cr.mean_cr(cells)?;
     outln!(
         "N_obst shares {:.4} / {:.4} / {:.4}; mean CR {:.4} (the distribution's own mean {:.4})",
