@@ -562,4 +562,16 @@ fn a_run_resumes_from_another_working_directory() {
     train(&work, &abs);
     let config = std::fs::read_to_string(work.join("runs/r2/config.toml")).unwrap();
     assert!(config.contains(&format!("pool = \"{p}\"")), "{config}");
+    // An input gone: the error says which file named it.
+    std::fs::rename(work.join("data"), work.join("moved")).unwrap();
+    let out = std::process::Command::new(exe)
+        .args(["train", "--resume", r1, "--steps", "1000", "--quiet"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("pm.val: no such file (named by") && err.contains("runs/r1/config.toml"),
+        "{err}"
+    );
 }

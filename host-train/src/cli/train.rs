@@ -131,6 +131,21 @@ pub(super) fn train(a: TrainArgs) -> Result<()> {
     if cfg.steps == 0 {
         bail!("--steps must be positive");
     }
+    // A resumed run's inputs come from its config.toml: say so if one is gone.
+    if resume && a.config.is_none() {
+        for (what, path) in [
+            ("validation set", Some(&cfg.validation)),
+            ("pool", cfg.pool.as_ref()),
+        ] {
+            if let Some(p) = path.filter(|p| !p.exists()) {
+                bail!(
+                    "{what} {}: no such file (named by {}, whose relative paths are relative to the run directory, or by the flags)",
+                    p.display(),
+                    dir.file(RunDir::CONFIG).display()
+                );
+            }
+        }
+    }
     let stop = stop_flag("interrupt: finishing the current episode and writing a checkpoint …")?;
     let show = if a.quiet { Show::Quiet } else { Show::Bar };
     let r = crate::train::train(&cfg, &dir, resume, &stop, show, a.threads)?;
