@@ -916,6 +916,17 @@ fn fifos_and_devices_are_refused_as_inputs_without_blocking() {
     refused(&["train", "--resume", run.to_str().unwrap()], "is a FIFO");
 }
 
+/// The scenario file `file` with bytes `at..` of record `index` replaced by `value` and the
+/// record's CRC-32 recomputed to match (header 96 bytes, records 64, the last 4 their CRC).
+fn resealed(file: &[u8], index: usize, at: usize, value: &[u8]) -> Vec<u8> {
+    let mut b = file.to_vec();
+    let r = 96 + index * 64;
+    b[r + at..r + at + value.len()].copy_from_slice(value);
+    let crc = crc32fast::hash(&b[r..r + 60]);
+    b[r + 60..r + 64].copy_from_slice(&crc.to_le_bytes());
+    b
+}
+
 /// Issue 29, class K: a pool record holding NaN, infinity or a negative speed, or non-zero
 /// padding, behind a checksum recomputed to match, is refused by the readers with its file and
 /// record; the readers used to check only the checksum (`pool stats` exited 0).
@@ -937,15 +948,7 @@ fn records_with_valid_checksums_are_still_checked_field_by_field() {
         p,
     ]);
     let good = std::fs::read(&pool).unwrap();
-    // Record 7's bytes `at..` replaced, its CRC-32 recomputed (header 96 bytes, records 64).
-    let edit = |at: usize, v: &[u8]| {
-        let mut b = good.clone();
-        let r = 96 + 7 * 64;
-        b[r + at..r + at + v.len()].copy_from_slice(v);
-        let crc = crc32fast::hash(&b[r..r + 60]);
-        b[r + 60..r + 64].copy_from_slice(&crc.to_le_bytes());
-        std::fs::write(&pool, b).unwrap();
-    };
+    let edit = |at: usize, v: &[u8]| std::fs::write(&pool, resealed(&good, 7, at, v)).unwrap();
     for (at, value, why) in [
         (0, f32::NAN.to_le_bytes().to_vec(), "not a valid scenario"),
         (
@@ -992,12 +995,8 @@ fn errors_name_the_file_the_record_and_the_field() {
         "--out",
         &pool,
     ]);
-    let mut b = std::fs::read(&pool).unwrap();
-    let r = 96 + 7 * 64;
-    b[r..r + 4].copy_from_slice(&f32::NAN.to_le_bytes());
-    let crc = crc32fast::hash(&b[r..r + 60]);
-    b[r + 60..r + 64].copy_from_slice(&crc.to_le_bytes());
-    std::fs::write(&pool, b).unwrap();
+    let good = std::fs::read(&pool).unwrap();
+    std::fs::write(&pool, resealed(&good, 7, 0, &f32::NAN.to_le_bytes())).unwrap();
     let named = |args: &[&str]| {
         let out = run(args);
         let err = String::from_utf8_lossy(&out.stderr).into_owned();
