@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use veer_core::preset::RiskProfile;
 use veer_host::input::{self, Limit};
 use veer_host::model::ModelKind;
+use veer_host::scenario::curriculum::CurriculumConfig;
 
 /// The key of a config file that says how its relative paths resolve ([`TrainConfig::read`]).
 const PATHS_KEY: &str = "paths";
@@ -79,6 +80,12 @@ pub struct TrainConfig {
     /// activations' rounding. May be set or moved when resuming, to any step not yet trained.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub qat_from: Option<u64>,
+    /// An adaptive CR curriculum over the pool (veer's addition beyond the paper, off by
+    /// default; scenarios env only): a share `mix` of the episodes follows `cr_dist` ×
+    /// `obstacles`, the rest the cells where the agent fails
+    /// ([`veer_host::scenario::curriculum`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curriculum: Option<CurriculumConfig>,
     /// TD3's hyperparameters (paper Table hyperparams and SPEC §8).
     pub td3: Hyperparameters,
 }
@@ -106,6 +113,7 @@ impl TrainConfig {
             validate_every: 20_000,
             checkpoint_every: 50_000,
             qat_from: None,
+            curriculum: None,
             td3: Hyperparameters::default(),
         }
     }

@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 use veer_core::preset::RiskProfile;
 use veer_core::risk::Grid;
 use veer_host::model::ModelKind;
+use veer_host::scenario::curriculum::CurriculumConfig;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::validation;
 use veer_train::config::{EnvKind, TrainConfig};
@@ -62,6 +63,7 @@ fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
         validate_every: 1000,
         checkpoint_every: 700,
         qat_from: None,
+        curriculum: None,
         td3: Hyperparameters {
             warmup_steps: 300,
             ..Default::default()
@@ -141,6 +143,74 @@ fn interrupted_runs_resume_bit_identically() {
     assert!(run(&cfg, &pieces, false, false).is_err());
     let other = TrainConfig { seed: 10, ..cfg };
     assert!(run(&other, &pieces, true, false).is_err());
+}
+
+/// The loop state of a run's checkpoint (its JSON record, `checkpoint.rs`).
+fn checkpoint_progress(dir: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    let len = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    let saved: serde_json::Value = serde_json::from_slice(&bytes[16..16 + len]).unwrap();
+    saved["progress"].clone()
+}
+
+#[test]
+fn a_curriculum_run_counts_its_episodes_and_resumes_bit_identically() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let plain = config(&pool, &val, EnvKind::Scenarios, 2500);
+    let cfg = TrainConfig {
+        curriculum: Some(CurriculumConfig {
+            mix: 0.25,
+            rate: 0.1,
+        }),
+        ..plain.clone()
+    };
+    let straight = tmp.path().join("straight");
+    let r = run(&cfg, &straight, false, false).unwrap();
+    // Every finished episode is counted in one cell; an episode cut by the budget is not.
+    let progress = checkpoint_progress(&straight);
+    let counted: u64 = progress["curriculum"]["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(|c| c.as_u64().unwrap()))
+        .sum();
+    assert_eq!(counted, r.episodes);
+    let failure = &progress["curriculum"]["failure"];
+    let rates: Vec<f64> = (0..3)
+        .flat_map(|n| (0..5).map(move |b| failure[n][b].as_f64().unwrap()))
+        .collect();
+    assert!(rates.iter().all(|f| (0.0..=1.0).contains(f)));
+    assert!(rates.iter().any(|&f| f < 1.0), "no rate moved: {rates:?}");
+    // The draws are the curriculum's: other episodes than the plain run's.
+    let other = tmp.path().join("plain");
+    run(&plain, &other, false, false).unwrap();
+    assert_ne!(
+        std::fs::read(straight.join("actor.veer")).unwrap(),
+        std::fs::read(other.join("actor.veer")).unwrap()
+    );
+    // Interrupted, then resumed: the same bits as the straight run.
+    let pieces = tmp.path().join("pieces");
+    let r = run(&cfg, &pieces, false, true).unwrap();
+    assert!(r.interrupted && r.steps < 2500);
+    run(&cfg, &pieces, true, false).unwrap();
+    for f in ["actor.veer", "metrics.csv", "checkpoint.bin"] {
+        assert_eq!(
+            std::fs::read(straight.join(f)).unwrap(),
+            std::fs::read(pieces.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // A resume without the curriculum, and a curriculum in the box, are refused.
+    let err = run(&plain, &pieces, true, false).unwrap_err();
+    assert!(err.to_string().contains("curriculum"), "{err}");
+    let boxed = TrainConfig {
+        curriculum: cfg.curriculum,
+        ..config(&pool, &val, EnvKind::Baseline, 100)
+    };
+    let err = run(&boxed, tmp.path().join("box"), false, false).unwrap_err();
+    assert!(err.to_string().contains("curriculum"), "{err}");
+    assert!(!tmp.path().join("box").exists());
 }
 
 #[test]

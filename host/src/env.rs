@@ -43,6 +43,9 @@ pub enum EnvError {
     /// `step` before the first `reset`, or after the episode ended.
     #[error("no episode is running: reset the environment first")]
     NotRunning,
+    /// A reset to a pool record in an environment that draws from no pool.
+    #[error("this environment draws from no pool: a reset to a pool record needs one")]
+    NoPool,
 }
 
 /// Where episodes come from.
@@ -167,14 +170,30 @@ impl<D: Dynamics + Clone> Env<D> {
         &self.info
     }
 
+    /// Starts an episode on the pool record of `draw` (drawn elsewhere, e.g. by a
+    /// [`crate::scenario::curriculum::Curriculum`] over the pool's sampler) and returns its first
+    /// observation. Only for a [`Source::Scenarios`] environment.
+    pub fn reset_to(&mut self, draw: Draw) -> Result<Observation, EnvError> {
+        self.live = Live::Idle;
+        let Source::Scenarios(pool) = &self.source else {
+            return Err(EnvError::NoPool);
+        };
+        let scenario = pool.scenario_of(draw)?;
+        let cr = f32::from(draw.hits) / pool.cells() as f32;
+        let (live, observation, info) = self.scenario_episode(&scenario, cr, draw.n_obst)?;
+        self.live = live;
+        self.ended = false;
+        self.info = info;
+        Ok(observation)
+    }
+
     /// Starts episode `e` and returns its first observation.
     pub fn reset(&mut self, e: u64) -> Result<Observation, EnvError> {
         self.live = Live::Idle;
         let (live, observation, info) = match &self.source {
             Source::Scenarios(pool) => {
-                let (draw, scenario): (Draw, _) = pool.scenario_at(self.seed, e)?;
-                let cr = f32::from(draw.hits) / pool.cells() as f32;
-                self.scenario_episode(&scenario, cr, draw.n_obst)?
+                let draw = pool.sampler().draw_at(self.seed, e);
+                return self.reset_to(draw);
             }
             Source::Set(set) => {
                 // len ≥ 1: ScenarioSet refuses empty sets.

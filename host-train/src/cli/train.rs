@@ -10,6 +10,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use veer_host::model::{parse_profile, ModelKind};
 use veer_host::outln;
+use veer_host::scenario::curriculum::CurriculumConfig;
 
 #[derive(Args, Debug)]
 pub struct CurvesArgs {
@@ -90,6 +91,29 @@ struct TrainFlags {
     /// its int8 weight grid (for `quantize`); may be set when resuming a finished run.
     #[arg(long)]
     qat_from: Option<u64>,
+    /// An adaptive CR curriculum (beyond the paper): a share MIX of the episodes follows
+    /// --cr-dist × --obstacles, the rest the (N_obst, CR bin) cells by their failure rates,
+    /// moving averages of step RATE (e.g. 0.5,0.01; docs/training.md). Off by default.
+    #[arg(long, value_name = "MIX,RATE", value_parser = curriculum)]
+    curriculum: Option<CurriculumConfig>,
+}
+
+/// `--curriculum`'s value parser: MIX,RATE, checked.
+fn curriculum(s: &str) -> Result<CurriculumConfig, String> {
+    let (mix, rate) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}`: expected MIX,RATE (e.g. 0.5,0.01)"))?;
+    let number = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{s}`: `{x}` is not a number (expected MIX,RATE)"))
+    };
+    let c = CurriculumConfig {
+        mix: number(mix)?,
+        rate: number(rate)?,
+    };
+    c.validate()?;
+    Ok(c)
 }
 
 /// `--profile`'s value parser: a known profile, kept by its name (as `config.toml` writes it).
@@ -182,4 +206,24 @@ pub(super) fn curves(a: CurvesArgs) -> Result<()> {
     veer_host::plot::learning_curves(&a.out, &curves)?;
     veer_host::output::wrote(&a.out, "")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_curriculum_flag_takes_mix_and_rate_and_names_what_is_wrong() {
+        let c = curriculum("0.5, 0.01").unwrap();
+        assert_eq!((c.mix, c.rate), (0.5, 0.01));
+        for (bad, why) in [
+            ("0.5", "expected MIX,RATE"),
+            ("half,0.01", "`half` is not a number"),
+            ("1.5,0.01", "curriculum.mix = 1.5"),
+            ("0.5,0", "curriculum.rate = 0"),
+        ] {
+            let err = curriculum(bad).unwrap_err();
+            assert!(err.contains(why), "{bad}: {err}");
+        }
+    }
 }

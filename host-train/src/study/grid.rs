@@ -241,11 +241,16 @@ fn make_run(
     };
     let what = match cfg.env {
         EnvKind::Scenarios => format!(
-            "{}-{}{}",
+            "{}-{}{}{}",
             slug(&cfg.cr_dist),
             slug(&cfg.obstacles.replace('/', ".")),
             cfg.pool_records
-                .map_or(String::new(), |n| format!("-pool{n}"))
+                .map_or(String::new(), |n| format!("-pool{n}")),
+            if cfg.curriculum.is_some() {
+                "-curriculum"
+            } else {
+                ""
+            }
         ),
         EnvKind::Baseline => "baseline".into(),
     };

@@ -11,6 +11,7 @@ use crate::run_dir::{nan_as_null, MetricsRow, RunDir};
 use crate::td3::Td3;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
+use veer_host::scenario::curriculum::Curriculum;
 use veer_host::scenario::format::Identity;
 
 const MAGIC: &[u8; 8] = b"VEERRUN2";
@@ -30,6 +31,9 @@ pub(super) struct LoopState {
     pub loss_sum: [f64; 2],
     /// The number of losses in each sum.
     pub loss_count: (u64, u64),
+    /// The adaptive curriculum's failure rates (runs with `curriculum` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curriculum: Option<Curriculum>,
 }
 
 /// The scenarios a run trains and validates on, by content: a resume refuses other files under

@@ -10,13 +10,16 @@ use veer_host::scenario::format::Identity;
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, SamplerError};
 use veer_host::scenario::source::PoolSampler;
 
-/// The environment `cfg` asks for, and the identity of the pool records it draws from (none in
-/// the box); its episodes draw from streams of `seed`.
+/// A run's pool, shared with its environment, and the identity of the records it draws from.
+pub(super) type Pool = (Arc<PoolSampler>, Identity);
+
+/// The environment `cfg` asks for, and the pool it draws from with the identity of its records
+/// (none in the box); its episodes draw from streams of `seed`.
 pub(super) fn open<D: Dynamics + Clone>(
     model: D,
     cfg: &TrainConfig,
     seed: u64,
-) -> Result<(Env<D>, Option<Identity>)> {
+) -> Result<(Env<D>, Option<Pool>)> {
     Ok(match cfg.env {
         EnvKind::Scenarios => {
             let pool = cfg
@@ -39,8 +42,9 @@ pub(super) fn open<D: Dynamics + Clone>(
                 e => anyhow::Error::new(e).context(format!("pool {}", pool.display())),
             })?;
             let identity = source.identity()?;
-            let env = Env::new(model, Source::Scenarios(Arc::new(source)), seed);
-            (env, Some(identity))
+            let source = Arc::new(source);
+            let env = Env::new(model, Source::Scenarios(Arc::clone(&source)), seed);
+            (env, Some((source, identity)))
         }
         EnvKind::Baseline => (Env::baseline(model, seed), None),
     })

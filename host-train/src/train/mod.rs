@@ -101,7 +101,7 @@ fn run<D: Dynamics + Clone + Sync>(
     // TD3's (seeded with the run seed itself).
     let (mut env, pool) = env::open(model.clone(), cfg, cfg.seed ^ 0x9E37_79B9_7F4A_7C15)?;
     let inputs = checkpoint::Inputs {
-        pool,
+        pool: pool.as_ref().map(|p| p.1),
         validation: validation.identity(),
     };
     if let Some(saved) = resumed.as_ref().and_then(|r| r.checkpoint.inputs) {
@@ -127,8 +127,24 @@ fn run<D: Dynamics + Clone + Sync>(
     let (start, start_step) = (Instant::now(), p.step);
     let mut next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
     let mut interrupted = false;
+    // The curriculum's draws (check() ties it to the scenarios env, so to a pool).
+    let curriculum = cfg.curriculum.zip(pool.as_ref().map(|p| &p.0));
+    if curriculum.is_some() && p.curriculum.is_none() {
+        p.curriculum = Some(Default::default());
+    }
     'episodes: while p.step < cfg.steps {
-        let mut obs = env.reset(p.episodes)?.as_slice().to_vec();
+        let draw = match (curriculum, &p.curriculum) {
+            (Some((c, pool)), Some(rates)) => Some((
+                rates.draw_at(&c, pool.sampler(), env.seed(), p.episodes),
+                pool.cells(),
+            )),
+            _ => None,
+        };
+        let first = match draw {
+            Some((d, _)) => env.reset_to(d)?,
+            None => env.reset(p.episodes)?,
+        };
+        let mut obs = first.as_slice().to_vec();
         loop {
             td3.set_quantization_aware(cfg.qat_from.is_some_and(|s| p.step >= s));
             let a = td3.explore(&obs);
@@ -168,6 +184,11 @@ fn run<D: Dynamics + Clone + Sync>(
             }
             if st.done {
                 p.episodes += 1;
+                if let (Some((c, _)), Some(rates), Some((d, cells))) =
+                    (curriculum, p.curriculum.as_mut(), draw)
+                {
+                    rates.observe(&c, d, cells, st.info.collision);
+                }
                 break;
             }
             if p.step >= cfg.steps {
@@ -224,6 +245,12 @@ pub(crate) fn check(cfg: &TrainConfig) -> Result<()> {
     }
     if let (EnvKind::Baseline, Some(n)) = (cfg.env, cfg.pool_records) {
         bail!("--pool-records {n} is for --env scenarios: the baseline environment has no pool");
+    }
+    if let Some(c) = &cfg.curriculum {
+        if cfg.env == EnvKind::Baseline {
+            bail!("a curriculum is for --env scenarios: the baseline box has no CR cells to adapt");
+        }
+        c.validate().map_err(anyhow::Error::msg)?;
     }
     Ok(())
 }

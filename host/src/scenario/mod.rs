@@ -1,7 +1,9 @@
-//! Scenarios: the generator, pool files, the CR-targeted sampler, validation sets, JSONL, the
+//! Scenarios: the generator, pool files, the CR-targeted sampler and an adaptive
+//! curriculum over it, validation sets, JSONL, the
 //! authors' plain-text layout, and [`set`]: the one loader of a scenario file for evaluation.
 
 pub mod authors;
+pub mod curriculum;
 pub mod format;
 pub mod generator;
 pub mod jsonl;

@@ -81,15 +81,23 @@ impl PoolSampler {
     /// environments of different seeds (`crate::env`).
     pub fn scenario_at(&self, seed: u64, e: u64) -> Result<(Draw, Scenario), FormatError> {
         let d = self.sampler.draw_at(seed, e);
-        let scenario =
-            self.pool
-                .record(d.index)?
-                .scenario()
-                .map_err(|e| FormatError::BadRecord {
-                    index: d.index,
-                    reason: e.to_string(),
-                })?;
-        Ok((d, scenario))
+        Ok((d, self.scenario_of(d)?))
+    }
+
+    /// The scenario of a draw made elsewhere (an adaptive curriculum's, over [`Self::sampler`]).
+    pub fn scenario_of(&self, d: Draw) -> Result<Scenario, FormatError> {
+        self.pool
+            .record(d.index)?
+            .scenario()
+            .map_err(|e| FormatError::BadRecord {
+                index: d.index,
+                reason: e.to_string(),
+            })
+    }
+
+    /// The sampler of the run's CR distribution × obstacle ratio.
+    pub fn sampler(&self) -> &Sampler {
+        &self.sampler
     }
 }
 
