@@ -436,6 +436,66 @@ fn the_report_says_from_git_whether_a_claim_came_before_its_runs() {
 }
 
 #[test]
+fn report_gives_the_steps_each_configuration_took_to_reach_a_level() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "name = \"m\"\n[base]\nmodel = \"point-mass\"\nsteps = 3000000\n\
+         [axes]\nseed = \"1..=3\"\n[inputs.point-mass]\nvalidation = \"v.val\"\n\
+         pool = \"p.pool\"\n",
+    )
+    .unwrap();
+    let study = Study::load(&file, None).unwrap();
+    // Seed 1 crosses 0.90 at 2·10⁶, seed 2 at 10⁶ (and dips below after), seed 3 never; only
+    // seed 1 reaches 0.95, at 3·10⁶.
+    let curves: [[f64; 3]; 3] = [[0.86, 0.91, 0.95], [0.90, 0.88, 0.93], [0.80, 0.84, 0.89]];
+    for run in &study.runs {
+        let c = curves[run.config.seed as usize - 1];
+        finish(&study, run, c[2]);
+        let rows: Vec<MetricsRow> = c
+            .iter()
+            .enumerate()
+            .map(|(i, &success)| MetricsRow {
+                step: (i as u64 + 1) * 1_000_000,
+                episodes: 1,
+                success,
+                success_n: [success; 3],
+                success_cr: [success; 5],
+                critic_loss: 0.0,
+                actor_loss: 0.0,
+            })
+            .collect();
+        study.run_dir(run).write_metrics(&rows).unwrap();
+    }
+    report::write(&study).unwrap();
+    let csv = std::fs::read_to_string(study.dir.join("report/milestones.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    // 0.85: seeds 1 and 2 at 10⁶, seed 3 at 3·10⁶ (0.89): 3 of 3, median 10⁶; 0.90: 2 of 3,
+    // median 1.5·10⁶; 0.95: 1 of 3, at 3·10⁶.
+    assert_eq!(
+        rows[0].split(',').skip(2).collect::<Vec<_>>(),
+        ["3", "3", "1000000", "1000000", "3000000"],
+        "{csv}"
+    );
+    assert_eq!(
+        rows[1].split(',').skip(2).collect::<Vec<_>>(),
+        ["3", "2", "1500000", "1000000", "2000000"],
+        "{csv}"
+    );
+    assert_eq!(
+        rows[2].split(',').skip(2).collect::<Vec<_>>(),
+        ["3", "1", "3000000", "3000000", "3000000"],
+        "{csv}"
+    );
+    let index = std::fs::read_to_string(study.dir.join("report/README.md")).unwrap();
+    assert!(
+        index.contains("2/3: 1.50·10⁶ [1.00·10⁶, 2.00·10⁶]"),
+        "{index}"
+    );
+}
+
+#[test]
 fn report_ranks_configurations_per_budget_and_splits_the_two_factors() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("s.toml");

@@ -301,6 +301,12 @@ pub fn write(study: &Study) -> Result<Written> {
         md += &std::fs::read_to_string(m)?;
     }
     files.extend(ranking);
+    let milestones = super::ranking::milestones(&curves, &labelled, &dir)?;
+    if let Some(m) = milestones.first() {
+        md += "\n## Steps to reach a level\n\n";
+        md += &std::fs::read_to_string(m)?;
+    }
+    files.extend(milestones);
     let layout = super::two_way::write(study, &done, &dir)?;
     if let Some(m) = layout.first() {
         md += "\n## CR distribution × obstacle ratio\n\n";
