@@ -743,6 +743,9 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         ("repro-models.toml", 2 * (2 * 3 + 1) * 3),
         ("repro-ship-pool.toml", 3),
         ("repro-main-5m.toml", 4 * 5 + 5),
+        ("beyond-curriculum.toml", 3),
+        ("beyond-2e7.toml", 3),
+        ("beyond-robot.toml", 3),
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
@@ -753,6 +756,9 @@ fn the_shipped_study_files_hold_the_papers_grids() {
             ("models", 10),
             ("ship-pool", 1),
             ("main-5m", 6),
+            ("curriculum", 2),
+            ("2e7", 3),
+            ("robot", 2),
         ]
         .iter()
         .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
@@ -764,6 +770,24 @@ fn the_shipped_study_files_hold_the_papers_grids() {
                 "{file}: {}",
                 r.config.validation.display()
             );
+        }
+        // Issue 28's runs continue the reproduction's: beyond-2e7's ids are repro-main-5m's
+        // mu1-s0.5 runs', beyond-robot's repro-models' robot mu1-s0.2 1/2/4 runs'; the
+        // curriculum's are new.
+        let continues = match file {
+            "beyond-2e7.toml" => Some(("repro-main-5m.toml", 5_000_000)),
+            "beyond-robot.toml" => Some(("repro-models.toml", 1_000_000)),
+            _ => None,
+        };
+        if let Some((earlier, steps)) = continues {
+            let earlier = Study::load(&studies.join(earlier), None).unwrap();
+            for r in &s.runs {
+                let same = earlier.run(&r.id).unwrap_or_else(|e| panic!("{file}: {e}"));
+                assert_eq!(
+                    (r.config.seed, same.config.steps),
+                    (same.config.seed, steps)
+                );
+            }
         }
         // The repro-* grids are parts of their paper-* grids (the same run ids; repro-main-5m is
         // part of paper-main; the ship-pool ablation has no paper grid).
