@@ -3,6 +3,7 @@
 
 use veer_core::preset::RiskProfile;
 use veer_host::model::ModelKind;
+use veer_host::scenario::format::Identity;
 use veer_host::scenario::pool::{build_pool, BuildOptions, ScenarioFile};
 use veer_host::scenario::sampler::{CrDistribution, ObstacleRatio, PoolIndex, SamplerError};
 use veer_host::scenario::source::PoolSampler;
@@ -65,4 +66,13 @@ fn first_records_of_a_pool_are_the_smaller_pool() {
     }
     // The whole big pool draws other records (the test would pass vacuously otherwise).
     assert!(differs_from_whole > 1000, "{differs_from_whole}");
+
+    // The identity a training records, taken in the indexing pass, is that of the records it
+    // draws from: the prefix's is the small pool's, and the whole pool's another.
+    let of = |f: &ScenarioFile, n: usize| Identity::of(f.read_all().unwrap().into_iter().take(n));
+    assert_eq!(a.identity(), of(&fs, n_small as usize));
+    assert_eq!(a.identity(), b.identity());
+    assert_eq!(whole_big.identity(), of(&fb, n_big as usize));
+    assert_ne!(whole_big.identity(), a.identity());
+    assert_eq!(a.identity().records, n_small);
 }

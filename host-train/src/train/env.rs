@@ -41,7 +41,7 @@ pub(super) fn open<D: Dynamics + Clone>(
                 SamplerError::Format(_) => anyhow::Error::new(e),
                 e => anyhow::Error::new(e).context(format!("pool {}", pool.display())),
             })?;
-            let identity = source.identity()?;
+            let identity = source.identity();
             let source = Arc::new(source);
             let env = Env::new(model, Source::Scenarios(Arc::clone(&source)), seed);
             (env, Some((source, identity)))

@@ -13,7 +13,7 @@
 //! batch, so a crash loses at most the batch in flight.
 
 use super::format::{
-    check_rules, new_header, FileKind, FormatError, Header, Identity, ReadRules, Record,
+    check_rules, new_header, FileKind, FormatError, Header, ReadRules, Record,
     HEADER_LEN, RECORD_LEN,
 };
 use super::generator::Generator;
@@ -485,15 +485,6 @@ impl ScenarioFile {
     /// All records, or the first bad one's error.
     pub fn read_all(&self) -> Result<Vec<Record>, FormatError> {
         self.records().collect()
-    }
-
-    /// The identity of the first `n` records (all, if there are fewer), read in place.
-    pub fn identity(&self, n: u64) -> Result<Identity, FormatError> {
-        let mut bad = None;
-        let identity = Identity::of(
-            (0..n.min(self.count)).map_while(|i| self.record(i).map_err(|e| bad = Some(e)).ok()),
-        );
-        bad.map_or(Ok(identity), Err)
     }
 }
 

@@ -10,7 +10,7 @@
 //! once, as a warning on stderr when the sampler is built (and in [`Sampler::warnings`]);
 //! [`Sampler::target`] is the joint distribution actually sampled, after renormalisation.
 
-use super::format::FormatError;
+use super::format::{FormatError, Identity};
 use super::pool::ScenarioFile;
 use super::rng::{below, stream, unit};
 use crate::input::Limit;
@@ -317,6 +317,15 @@ impl PoolIndex {
     /// function of (seed, i), so these are the records of the pool of that seed and size: a
     /// smaller pool without a second file (the pool-size ablation, `pool_records` of a run).
     pub fn build_first(file: &ScenarioFile, records: u64) -> Result<Self, SamplerError> {
+        Self::build_first_identified(file, records).map(|(ix, _)| ix)
+    }
+
+    /// [`Self::build_first`] and the [`Identity`] of the records indexed, from one pass over
+    /// them (a training's sampler, which records the identity in its checkpoints).
+    pub fn build_first_identified(
+        file: &ScenarioFile,
+        records: u64,
+    ) -> Result<(Self, Identity), SamplerError> {
         if records > file.len() {
             return Err(SamplerError::PrefixTooLong {
                 asked: records,
@@ -327,11 +336,19 @@ impl PoolIndex {
             return Err(SamplerError::PoolTooLarge(records));
         }
         let mut ix = PoolIndex::new(file.header().cells());
-        for (i, r) in file.records().take(records as usize).enumerate() {
-            let r = r?;
+        let mut bad = None;
+        let good = file
+            .records()
+            .take(records as usize)
+            .map_while(|r| r.map_err(|e| bad = Some(e)).ok());
+        let identity = Identity::of(good.enumerate().map(|(i, r)| {
             ix.push(i as u32, r.n_obst, r.hits);
+            r
+        }));
+        match bad {
+            Some(e) => Err(e.into()),
+            None => Ok((ix, identity)),
         }
-        Ok(ix)
     }
 
     /// Adds record `index` to its bucket (ignored if N or hits are out of range).

@@ -34,8 +34,8 @@ pub struct PoolSampler {
     pool: ScenarioFile,
     sampler: Sampler,
     seed: u64,
-    /// The records the sampler draws from (the pool's first ones).
-    records: u64,
+    /// The identity of the records the sampler draws from (the pool's first ones).
+    identity: Identity,
 }
 
 impl PoolSampler {
@@ -52,19 +52,20 @@ impl PoolSampler {
         let pool = ScenarioFile::open_expecting(path, None, Some(model), profile)
             .map_err(|e| e.in_file("pool", path))?;
         let records = records.unwrap_or(pool.len());
-        let index = PoolIndex::build_first(&pool, records)?;
+        let (index, identity) = PoolIndex::build_first_identified(&pool, records)?;
         let sampler = Sampler::new(index, cr, ratio, seed)?;
         Ok(PoolSampler {
             pool,
             sampler,
             seed,
-            records,
+            identity,
         })
     }
 
-    /// The identity of the records it draws from (what a resumed training checks).
-    pub fn identity(&self) -> Result<Identity, FormatError> {
-        self.pool.identity(self.records)
+    /// The identity of the records it draws from (what a resumed training checks), taken in the
+    /// pass that indexed them.
+    pub fn identity(&self) -> Identity {
+        self.identity
     }
 
     /// The CR grid's cells (CR = hits / cells).
