@@ -80,6 +80,12 @@ pub struct TrainConfig {
     /// activations' rounding. May be set or moved when resuming, to any step not yet trained.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub qat_from: Option<u64>,
+    /// Learning-rate annealing from this environment step on (veer's addition, off by default):
+    /// both learning rates fall linearly from their values at this step towards 0 at `steps`
+    /// ([`TrainConfig::lr_scale`]). Like `qat_from` it may be set or moved when resuming, to any
+    /// step not yet trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anneal_from: Option<u64>,
     /// An adaptive CR curriculum over the pool (veer's addition beyond the paper, off by
     /// default; scenarios env only): a share `mix` of the episodes follows `cr_dist` ×
     /// `obstacles`, the rest the cells where the agent fails
@@ -113,6 +119,7 @@ impl TrainConfig {
             validate_every: 20_000,
             checkpoint_every: 50_000,
             qat_from: None,
+            anneal_from: None,
             curriculum: None,
             td3: Hyperparameters::default(),
         }
@@ -168,6 +175,18 @@ impl TrainConfig {
         Ok(toml::to_string(&table)?)
     }
 
+    /// The learning rates' factor for the updates of environment step `step` (0-based): 1
+    /// before `anneal_from`, then (steps − step) / (steps − anneal_from), falling linearly to
+    /// 1 / (steps − anneal_from) at the last step.
+    pub fn lr_scale(&self, step: u64) -> f64 {
+        match self.anneal_from {
+            Some(from) if step >= from && self.steps > from => {
+                self.steps.saturating_sub(step) as f64 / (self.steps - from) as f64
+            }
+            _ => 1.0,
+        }
+    }
+
     /// This config with the values of `set` in place of its own, key by key (the flags of
     /// `veer-train train`, a study's overrides).
     pub fn with(&self, set: toml::Table) -> Result<Self> {
@@ -206,4 +225,23 @@ pub(crate) fn difference(a: &TrainConfig, b: &TrainConfig) -> Option<(String, St
     }
     let table = |c: &TrainConfig| toml::Table::try_from(c).unwrap_or_default();
     walk("", &table(a), &table(b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_annealing_falls_linearly_to_the_budget() {
+        let mut c = TrainConfig::new(ModelKind::PointMass);
+        c.steps = 100;
+        assert_eq!(c.lr_scale(99), 1.0);
+        c.anneal_from = Some(60);
+        assert_eq!(
+            (c.lr_scale(0), c.lr_scale(59), c.lr_scale(60)),
+            (1.0, 1.0, 1.0)
+        );
+        assert_eq!((c.lr_scale(80), c.lr_scale(99)), (0.5, 1.0 / 40.0));
+        assert_eq!(c.lr_scale(100), 0.0);
+    }
 }

@@ -511,3 +511,38 @@ fn quantization_aware_training_acts_learns_and_exports_on_the_int8_grid() {
     qat.set_quantization_aware(false);
     assert!(!exported_on_grid(&qat));
 }
+
+/// The annealing's knob: an update's parameter step is proportional to the learning-rate scale
+/// (Adam's step is −lr · m̂ / (√v̂ + ε)), and at scale 0 the networks stay where they are.
+#[test]
+fn the_learning_rate_scale_scales_every_step() {
+    let mut agent = Td3::new(6, small_hp(), 3).unwrap();
+    let mut state = vec![0.1; 6];
+    run(&mut agent, 200, &mut state, 0);
+    let before = (agent.actor_params(), agent.critic_params(0));
+    // Two updates: the second one holds an actor step (policy delay 2).
+    let stepped = |scale: f64| {
+        let mut a = agent.clone();
+        a.set_lr_scale(scale);
+        a.update().unwrap();
+        a.update().unwrap();
+        (a.actor_params(), a.critic_params(0))
+    };
+    let (full, half, none) = (stepped(1.0), stepped(0.5), stepped(0.0));
+    assert_eq!(bits(&none.0), bits(&before.0));
+    assert_eq!(bits(&none.1), bits(&before.1));
+    for (full, half, before) in [(&full.0, &half.0, &before.0), (&full.1, &half.1, &before.1)] {
+        let mut moved = 0;
+        for ((f, h), b) in full.iter().zip(half).zip(before) {
+            let (df, dh) = (f - b, h - b);
+            // The first step of each is the same apart from the rate; after it the two runs'
+            // moments see slightly other gradients, hence the relative tolerance.
+            assert!(
+                (dh - 0.5 * df).abs() <= 0.05 * df.abs() + 1e-7,
+                "{df} vs {dh}"
+            );
+            moved += usize::from(df != 0.0);
+        }
+        assert!(moved > full.len() / 2, "{moved} of {} moved", full.len());
+    }
+}

@@ -63,6 +63,7 @@ fn config(pool: &Path, val: &Path, env: EnvKind, steps: u64) -> TrainConfig {
         validate_every: 1000,
         checkpoint_every: 700,
         qat_from: None,
+        anneal_from: None,
         curriculum: None,
         td3: Hyperparameters {
             warmup_steps: 300,
@@ -252,6 +253,63 @@ fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     };
     let err = run(&rewrite, tmp.path().join("a"), true, false).unwrap_err();
     assert!(err.to_string().contains("not yet trained"), "{err}");
+}
+
+#[test]
+fn annealing_continues_a_finished_run_and_its_schedule_stays_put() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let base = config(&pool, &val, EnvKind::Scenarios, 1500);
+    let annealed = TrainConfig {
+        steps: 2500,
+        anneal_from: Some(1500),
+        ..base.clone()
+    };
+    let plain = TrainConfig {
+        steps: 2500,
+        ..base.clone()
+    };
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    for dir in [&a, &b] {
+        run(&base, dir, false, false).unwrap();
+    }
+    run(&annealed, &a, true, false).unwrap();
+    run(&plain, &b, true, false).unwrap();
+    // The same first 1500 steps, then other updates.
+    let (ca, cb) = (
+        std::fs::read_to_string(a.join("metrics.csv")).unwrap(),
+        std::fs::read_to_string(b.join("metrics.csv")).unwrap(),
+    );
+    assert_eq!(ca.lines().nth(1), cb.lines().nth(1));
+    assert_ne!(
+        std::fs::read(a.join("actor.veer")).unwrap(),
+        std::fs::read(b.join("actor.veer")).unwrap()
+    );
+    let config = std::fs::read_to_string(a.join("config.toml")).unwrap();
+    assert!(config.contains("anneal_from = 1500"), "{config}");
+    // Once annealing has begun neither its start nor the budget may move.
+    for moved in [
+        TrainConfig {
+            steps: 3000,
+            ..annealed.clone()
+        },
+        TrainConfig {
+            anneal_from: Some(2000),
+            steps: 3000,
+            ..annealed.clone()
+        },
+    ] {
+        let err = run(&moved, &a, true, false).unwrap_err().to_string();
+        assert!(err.contains("--anneal-from"), "{err}");
+    }
+    // An annealing that could never start is refused before anything is written.
+    let never = TrainConfig {
+        anneal_from: Some(1500),
+        ..base
+    };
+    let err = run(&never, tmp.path().join("c"), false, false).unwrap_err();
+    assert!(err.to_string().contains("not below --steps"), "{err}");
+    assert!(!tmp.path().join("c").exists());
 }
 
 /// Issue 13, defect 1: a run validated before its first update (NaN losses, `null` in JSON)

@@ -91,6 +91,10 @@ struct TrainFlags {
     /// its int8 weight grid (for `quantize`); may be set when resuming a finished run.
     #[arg(long)]
     qat_from: Option<u64>,
+    /// Learning-rate annealing from this step on: both rates fall linearly to 0 at --steps; may
+    /// be set when resuming a finished run, like --qat-from (docs/training.md).
+    #[arg(long, value_name = "STEP")]
+    anneal_from: Option<u64>,
     /// An adaptive CR curriculum (beyond the paper): a share MIX of the episodes follows
     /// --cr-dist × --obstacles, the rest the (N_obst, CR bin) cells by their failure rates,
     /// moving averages of step RATE (e.g. 0.5,0.01; docs/training.md). Off by default.

@@ -222,6 +222,7 @@ fn make_run(
     let written = TrainConfig {
         steps: 0,
         qat_from: None,
+        anneal_from: None,
         pool: cfg.pool.as_ref().and(input.as_written.1.clone()),
         validation: input.as_written.0.clone(),
         ..cfg.clone()

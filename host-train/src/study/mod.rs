@@ -40,10 +40,10 @@
 //! not seven.
 //!
 //! # Run ids
-//! `<model>-<cr_dist>-<obstacles>[-pool<N>]-s<seed>-<hash>` (`<model>-baseline-s<seed>-<hash>`;
+//! `<model>-<cr_dist>-<obstacles>[-pool<N>][-curriculum]-s<seed>-<hash>` (`<model>-baseline-s<seed>-<hash>`;
 //! `-pool<N>` for a run with `pool_records = N`, the first N records of its pool), where
 //! the hash is the CRC-32 of the run's whole configuration as written in the study file, step
-//! budget and `qat_from` aside (they may change on resume). The id depends on the run's own
+//! budget, `qat_from` and `anneal_from` aside (they may change on resume). The id depends on the run's own
 //! settings only: adding a seed, an axis value or an axis never renames a run; raising `steps`
 //! resumes the runs; changing anything else (a hyperparameter, a path) makes new runs.
 //!

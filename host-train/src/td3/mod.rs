@@ -548,6 +548,14 @@ impl Td3 {
         }
     }
 
+    /// Scales both learning rates to `scale` × their hyperparameters (veer's addition: the
+    /// training loop's annealing, `anneal_from` of a run). Like quantization-aware training the
+    /// scale is not in checkpoints: the loop sets it from its config before every step.
+    pub fn set_lr_scale(&mut self, scale: f64) {
+        self.actor_opt.config.lr = self.hp.lr_actor * scale;
+        self.critic_opt.config.lr = self.hp.lr_critic * scale;
+    }
+
     /// Whether quantization-aware training is on.
     pub fn quantization_aware(&self) -> bool {
         self.qat.is_some()

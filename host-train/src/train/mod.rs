@@ -147,6 +147,7 @@ fn run<D: Dynamics + Clone + Sync>(
         let mut obs = first.as_slice().to_vec();
         loop {
             td3.set_quantization_aware(cfg.qat_from.is_some_and(|s| p.step >= s));
+            td3.set_lr_scale(cfg.lr_scale(p.step));
             let a = td3.explore(&obs);
             let st = env.step(a)?;
             let next = st.observation.as_slice();
@@ -237,6 +238,12 @@ pub(crate) fn check(cfg: &TrainConfig) -> Result<()> {
             cfg.steps
         );
     }
+    if let Some(a) = cfg.anneal_from.filter(|&a| a >= cfg.steps) {
+        bail!(
+            "--anneal-from {a} is not below --steps {}: the learning rates would never anneal",
+            cfg.steps
+        );
+    }
     if let (EnvKind::Baseline, Some(pool)) = (cfg.env, &cfg.pool) {
         bail!(
             "--pool {} is for --env scenarios: the baseline environment draws its own scenarios in the box",
@@ -287,15 +294,15 @@ fn same_inputs(
     Ok(())
 }
 
-/// A checkpoint to resume from, with the `qat_from` it was trained under.
+/// A checkpoint to resume from, with the configuration it was trained under.
 struct Resumed {
     checkpoint: Checkpoint,
-    qat_from: Option<u64>,
+    trained: TrainConfig,
 }
 
 /// The checkpoint of `dir`, held to `cfg`: the checkpoint's own configuration (version 2) is the
 /// truth, and the one in force (config.toml and the flags) must equal it but for the step
-/// budget and --qat-from.
+/// budget, --qat-from and --anneal-from (checked against the steps trained in [`learner`]).
 fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
     let saved = dir.config()?;
     let checkpoint = checkpoint::load(dir)?;
@@ -303,6 +310,7 @@ fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
     let mut want = TrainConfig {
         steps: cfg.steps,
         qat_from: cfg.qat_from,
+        anneal_from: cfg.anneal_from,
         ..trained.clone()
     };
     // The pool and validation set are held by content where the checkpoint records it
@@ -317,7 +325,7 @@ fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
     }
     if let Some((key, here, there)) = config::difference(cfg, &want) {
         bail!(
-            "the run in {} was trained with {key} = {there}, but {here} is in force ({} or the flags): resume with the configuration it was trained under (only --steps may grow, --qat-from may move)",
+            "the run in {} was trained with {key} = {there}, but {here} is in force ({} or the flags): resume with the configuration it was trained under (only --steps may grow, --qat-from and --anneal-from may move)",
             dir.path().display(),
             dir.file(RunDir::CONFIG).display()
         );
@@ -330,7 +338,7 @@ fn resume_from(dir: &RunDir, cfg: &TrainConfig) -> Result<Resumed> {
     );
     Ok(Resumed {
         checkpoint,
-        qat_from: trained.qat_from,
+        trained,
     })
 }
 
@@ -342,8 +350,8 @@ fn learner<D: Dynamics>(
     threads: usize,
 ) -> Result<(Td3, LoopState)> {
     let obs_dim = veer_core::observation::Observation::len_for(model.preset());
-    let (mut td3, p, saved_qat_from) = match resumed {
-        Some(r) => (r.checkpoint.td3, r.checkpoint.state, Some(r.qat_from)),
+    let (mut td3, p, trained) = match resumed {
+        Some(r) => (r.checkpoint.td3, r.checkpoint.state, Some(r.trained)),
         None => (
             Td3::new(obs_dim, cfg.td3.clone(), cfg.seed)?,
             LoopState::default(),
@@ -356,14 +364,27 @@ fn learner<D: Dynamics>(
         td3.obs_dim()
     );
     td3.set_threads(threads)?;
-    // Moving the start of quantization-aware training must not rewrite steps already trained.
-    if let Some(old) = saved_qat_from.filter(|&old| old != cfg.qat_from) {
-        let trained = |s: Option<u64>| s.is_some_and(|s| s < p.step);
-        ensure!(
-            !trained(old) && !trained(cfg.qat_from),
-            "--qat-from can only move within steps not yet trained (the checkpoint is at step {})",
-            p.step
-        );
+    // A resume must not rewrite the steps already trained: the start of quantization-aware
+    // training moves only within steps not yet trained, and so does the annealing's, whose
+    // schedule also depends on the budget, which may not move once annealing has begun.
+    if let Some(old) = trained {
+        let began = |s: Option<u64>| s.is_some_and(|s| s < p.step);
+        if old.qat_from != cfg.qat_from {
+            ensure!(
+                !began(old.qat_from) && !began(cfg.qat_from),
+                "--qat-from can only move within steps not yet trained (the checkpoint is at step {})",
+                p.step
+            );
+        }
+        if old.anneal_from != cfg.anneal_from || (began(old.anneal_from) && old.steps != cfg.steps)
+        {
+            ensure!(
+                !began(old.anneal_from) && !began(cfg.anneal_from),
+                "--anneal-from can only move within steps not yet trained, and --steps not at all once the learning rates anneal (from step {:?}; the checkpoint is at step {})",
+                old.anneal_from,
+                p.step
+            );
+        }
     }
     Ok((td3, p))
 }
