@@ -13,8 +13,8 @@
 //! batch, so a crash loses at most the batch in flight.
 
 use super::format::{
-    check_rules, new_header, FileKind, FormatError, Header, ReadRules, Record,
-    HEADER_LEN, RECORD_LEN,
+    check_rules, new_header, FileKind, FormatError, Header, ReadRules, Record, HEADER_LEN,
+    RECORD_LEN,
 };
 use super::generator::Generator;
 use crate::input::{self, Limit};
