@@ -493,6 +493,19 @@ fn report_gives_the_steps_each_configuration_took_to_reach_a_level() {
         index.contains("2/3: 1.50·10⁶ [1.00·10⁶, 2.00·10⁶]"),
         "{index}"
     );
+    // With the seed its only axis, the study is one configuration: a well-formed table of one
+    // row (a header and a separator of as many cells).
+    let configs = std::fs::read_to_string(study.dir.join("report/configs.md")).unwrap();
+    let cells: Vec<usize> = configs.lines().map(|l| l.matches('|').count()).collect();
+    assert_eq!(cells, [7, 7, 7], "{configs}");
+    assert!(
+        configs
+            .lines()
+            .nth(2)
+            .unwrap()
+            .starts_with("| all runs | 3 |"),
+        "{configs}"
+    );
 }
 
 #[test]

@@ -99,6 +99,12 @@ fn row(labels: Vec<String>, members: &[&Finished]) -> Row {
 }
 
 fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Vec<PathBuf>> {
+    // A study whose only axis is the seed has one configuration: one row, "all runs".
+    let (axes, only) = if axes.is_empty() {
+        (&["configuration"][..], Some(vec!["all runs".to_string()]))
+    } else {
+        (axes, None)
+    };
     let mut csv = axes.join(",");
     csv += ",runs,success,success_ci95,n1,n1_ci95,n2,n2_ci95,n3,n3_ci95\n";
     let mut md = format!(
@@ -107,7 +113,8 @@ fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Ve
         "---|".repeat(axes.len())
     );
     for r in rows {
-        let quoted: Vec<String> = r.labels.iter().map(|l| csv_field(l)).collect();
+        let labels = only.as_ref().unwrap_or(&r.labels);
+        let quoted: Vec<String> = labels.iter().map(|l| csv_field(l)).collect();
         writeln!(
             csv,
             "{},{},{},{},{},{}",
@@ -121,7 +128,7 @@ fn table_files(dir: &Path, stem: &str, axes: &[&str], rows: &[Row]) -> Result<Ve
         writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} |",
-            r.labels.join(" | "),
+            labels.join(" | "),
             r.success.n,
             mean_ci_text(&r.success),
             mean_ci_text(&r.success_n[0]),
