@@ -11,7 +11,9 @@
 //!   on AVX2+FMA kernels, Adam, the replay buffer and bit-exact checkpoints.
 //! - [`config`]: [`config::TrainConfig`], everything a run depends on, and train's defaults.
 //! - [`run_dir`]: a run's directory, the one owner of its files (`metrics.csv` by column name).
-//! - [`train`]: the training loop (environment, validation, checkpoints, resume).
+//! - [`train`]: the training loop (environment, validation, checkpoints, resume), with veer's
+//!   options beyond the paper, each off by default: quantization-aware training, learning-rate
+//!   annealing, the adaptive CR curriculum (docs/training.md).
 //! - [`export`]: the weights file and ONNX.
 //! - [`stats`]: the statistics of the study report and the sampler's fit: mean and variance,
 //!   Student's and Welch's 95 % intervals, t quantiles, Pearson's chi-square test (statrs'

@@ -2,7 +2,10 @@
 //!
 //! One environment step per control period, one TD3 update per step (after warm-up), validation
 //! on the model's fixed validation set every `validate_every` steps, `metrics.csv` and a learning
-//! curve PNG in the run directory ([`RunDir`]), checkpoints written atomically.
+//! curve PNG in the run directory ([`RunDir`]), checkpoints written atomically. Beyond the paper,
+//! each off by default: quantization-aware training (`qat_from`), learning-rate annealing
+//! (`anneal_from`), and an adaptive CR curriculum (`curriculum`), whose draws replace the
+//! sampler's and whose failure rates are part of the loop state.
 //!
 //! # Determinism and resume
 //! Episode e draws its scenario from ChaCha8 stream e of the run's seed (the pool sampler and the
