@@ -15,7 +15,7 @@ use super::table::{csv_field, csv_number, mean_ci_text, put};
 use super::{Outcome, Run};
 use crate::stats::MeanCi;
 use anyhow::Result;
-use statrs::statistics::{Data, OrderStatistics};
+use statrs::statistics::{Data, Max, Min, OrderStatistics};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -138,12 +138,8 @@ pub(super) fn milestones(
                 writeln!(csv, "{},{level},{n},0,,,", csv_field(label))?;
                 continue;
             }
-            let mut data = Data::new(steps.clone());
-            let median = data.median();
-            let (lo, hi) = (
-                steps.iter().copied().fold(f64::INFINITY, f64::min),
-                steps.iter().copied().fold(0.0, f64::max),
-            );
+            let mut data = Data::new(steps);
+            let (median, lo, hi) = (data.median(), data.min(), data.max());
             write!(
                 md,
                 " {k}/{n}: {} [{}, {}] |",
