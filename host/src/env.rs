@@ -180,11 +180,16 @@ impl<D: Dynamics + Clone> Env<D> {
         };
         let scenario = pool.scenario_of(draw)?;
         let cr = f32::from(draw.hits) / pool.cells() as f32;
-        let (live, observation, info) = self.scenario_episode(&scenario, cr, draw.n_obst)?;
+        let started = self.scenario_episode(&scenario, cr, draw.n_obst)?;
+        Ok(self.begin(started))
+    }
+
+    /// Makes a new episode the live one and returns its first observation.
+    fn begin(&mut self, (live, observation, info): (Live<D>, Observation, Info)) -> Observation {
         self.live = live;
         self.ended = false;
         self.info = info;
-        Ok(observation)
+        observation
     }
 
     /// Starts episode `e` and returns its first observation.
@@ -216,10 +221,7 @@ impl<D: Dynamics + Clone> Env<D> {
                 (Live::Box(ep), observation, info)
             }
         };
-        self.live = live;
-        self.ended = false;
-        self.info = info;
-        Ok(observation)
+        Ok(self.begin((live, observation, info)))
     }
 
     fn scenario_episode(
