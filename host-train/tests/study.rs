@@ -761,6 +761,7 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         ("beyond-robot.toml", 3),
         ("beyond-anneal.toml", 3),
         ("beyond-plain-6e6.toml", 3),
+        ("beyond-anneal-2e7.toml", 3),
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
@@ -772,7 +773,7 @@ fn the_shipped_study_files_hold_the_papers_grids() {
             ("ship-pool", 1),
             ("main-5m", 6),
             ("curriculum", 2),
-            ("2e7", 3),
+            ("2e7", 3), // beyond-2e7 and beyond-anneal-2e7
             ("robot", 2),
             ("anneal", 2),
         ]
@@ -787,13 +788,13 @@ fn the_shipped_study_files_hold_the_papers_grids() {
                 r.config.validation.display()
             );
         }
-        // Issue 28's runs continue the reproduction's: beyond-2e7's, beyond-anneal's and its
-        // control's ids are repro-main-5m's mu1-s0.5 runs', beyond-robot's repro-models' robot
+        // Issue 28's runs continue the reproduction's: beyond-2e7's, both beyond-anneal's and
+        // their control's ids are repro-main-5m's mu1-s0.5 runs', beyond-robot's repro-models' robot
         // mu1-s0.2 1/2/4 runs'; the curriculum's are new.
         let continues = match file {
             "beyond-2e7.toml" => Some(("repro-main-5m.toml", 5_000_000)),
             "beyond-robot.toml" => Some(("repro-models.toml", 1_000_000)),
-            "beyond-anneal.toml" | "beyond-plain-6e6.toml" => {
+            "beyond-anneal.toml" | "beyond-plain-6e6.toml" | "beyond-anneal-2e7.toml" => {
                 Some(("repro-main-5m.toml", 5_000_000))
             }
             _ => None,
