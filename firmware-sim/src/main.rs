@@ -564,6 +564,11 @@ fn firmware_lines_cmd(a: &FirmwareLinesArgs) -> Result<(), Box<dyn std::error::E
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A Ctrl-C during a trace, CSV or PNG write leaves no `.NAME.tmp-PID` behind.
+    if let Err(e) = veer_host::output::remove_temps_on_signal() {
+        eprintln!("error: installing the signal handler: {e}");
+        return ExitCode::FAILURE;
+    }
     let result: Result<(), Box<dyn std::error::Error>> = match &cli.command {
         Some(Command::Maneuver(a)) => maneuver_cmd(a),
         Some(Command::FirmwareLines(a)) => firmware_lines_cmd(a),

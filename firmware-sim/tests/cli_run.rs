@@ -441,3 +441,64 @@ fn sweep_checks_its_output_directory_first() {
     assert!(err.contains("exists and is not a directory"), "{err}");
     assert!(!err.contains("success ratio"), "the sweep ran first: {err}");
 }
+
+/// A signal while `run` writes its trace removes the temporary on its way out: the command
+/// exits 130 (SIGINT) or 143 (SIGTERM) with nothing beside the output, as veer-train's commands
+/// do (the shared handler in veer_host::output).
+#[cfg(unix)]
+#[test]
+fn a_signal_during_a_write_leaves_no_temporary() {
+    use std::time::{Duration, Instant};
+    let dir = scratch("signal");
+    let mut checked = 0;
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        // The whole validation set's trace: ≈ 2·10⁵ lines, written (and fsynced) at the end.
+        let trace = dir.join("trace.jsonl");
+        let child = Command::new(env!("CARGO_BIN_EXE_veer-sim"))
+            .args(["run", "--scenarios", &val(), "--trace", s(&trace)])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let temps = || {
+            fs::read_dir(&dir)
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .filter(|e| {
+                    e.file_name()
+                        .to_string_lossy()
+                        .starts_with(".trace.jsonl.tmp-")
+                })
+                .count()
+        };
+        let start = Instant::now();
+        while temps() == 0 {
+            assert!(
+                start.elapsed() < Duration::from_secs(120),
+                "no temporary appeared"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let kill = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+        let done = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&done.stderr);
+        if done.status.success() {
+            eprintln!("the trace was written before SIG{signal}");
+            fs::remove_file(&trace).unwrap();
+            continue;
+        }
+        assert_eq!(done.status.code(), Some(code), "SIG{signal}: {err}");
+        assert!(err.contains(&format!("stopped by SIG{signal}")), "{err}");
+        assert_eq!(temps(), 0, "SIG{signal} left a temporary");
+        assert!(!trace.exists(), "SIG{signal}: a partial output");
+        checked += 1;
+    }
+    assert!(
+        checked > 0,
+        "every trace was written before its signal: make it larger"
+    );
+}

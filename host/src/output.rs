@@ -105,13 +105,45 @@ pub fn remove_live_temps() {
     }
 }
 
-/// A temporary name beside `path` (same directory, so a rename onto `path` is atomic), ending in
-/// `suffix`: `.NAME.tmp-PID[SUFFIX]`. Temporaries of `path` left by processes that no longer run
-/// (killed mid-write) are removed first ([`sweep_stale_temps`]).
-pub fn temp_beside(path: &Path, suffix: &str) -> PathBuf {
+/// The signals that stop a command: Ctrl-C, `kill` and Slurm's `scancel`, a closed terminal.
+pub const STOP_SIGNALS: [i32; 3] = [
+    signal_hook::consts::SIGINT,
+    signal_hook::consts::SIGTERM,
+    signal_hook::consts::SIGHUP,
+];
+
+/// The name of one of [`STOP_SIGNALS`], for the message a stopped command prints.
+pub fn signal_name(s: i32) -> &'static str {
+    match s {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        signal_hook::consts::SIGHUP => "SIGHUP",
+        _ => "a signal",
+    }
+}
+
+/// For a command without a checkpoint to write: on SIGINT, SIGTERM or SIGHUP, remove the
+/// temporaries being written ([`LiveTemp`]) and exit with 128 + the signal, as the default
+/// action would, but leaving no `.NAME.tmp-PID` behind. Call it once, at the start of `main`.
+pub fn remove_temps_on_signal() -> std::io::Result<()> {
+    let mut signals = signal_hook::iterator::Signals::new(STOP_SIGNALS)?;
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            remove_live_temps();
+            eprintln!("\nstopped by {}", signal_name(signal));
+            std::process::exit(128 + signal);
+        }
+    });
+    Ok(())
+}
+
+/// A temporary name beside `path` (same directory, so a rename onto `path` is atomic):
+/// `.NAME.tmp-PID`. Temporaries of `path` left by processes that no longer run (killed
+/// mid-write) are removed first ([`sweep_stale_temps`]).
+pub fn temp_beside(path: &Path) -> PathBuf {
     let (dir, name) = dir_and_name(path);
     sweep_stale_temps(&dir, &name);
-    dir.join(format!(".{name}.tmp-{}{suffix}", std::process::id()))
+    dir.join(format!(".{name}.tmp-{}", std::process::id()))
 }
 
 fn dir_and_name(path: &Path) -> (PathBuf, String) {
@@ -126,7 +158,8 @@ fn dir_and_name(path: &Path) -> (PathBuf, String) {
     (dir, name)
 }
 
-/// Removes `dir/.NAME.tmp-PID[.png]` (this module's own pattern for `name`, nothing else) whose
+/// Removes `dir/.NAME.tmp-PID[.png]` (this module's own pattern for `name`, nothing else; `.png`
+/// is what builds before the in-memory PNG rendering left) whose
 /// PID is not a running process: what a write killed by a signal left behind. Only where
 /// `/proc` says which processes run (Linux); elsewhere nothing is removed. Best effort: a file
 /// that cannot be removed stays, and the write goes on.
@@ -274,7 +307,7 @@ pub fn write_atomically(
                 .map_err(|e| fail(path, e))
         }
         Target::Replace(real) => {
-            let live = LiveTemp::new(temp_beside(&real, ""));
+            let live = LiveTemp::new(temp_beside(&real));
             let tmp = live.path();
             let result = (|| -> std::io::Result<()> {
                 let file = File::create(tmp)?;

@@ -2,8 +2,8 @@
 //!
 //! Text needs no system font: plotters is built with its `ab_glyph` text backend, and the
 //! Ubuntu Light TTF shipped inside the `epaint_default_fonts` crate is registered as
-//! `sans-serif` once per process. A PNG is rendered to a temporary file beside the target and
-//! renamed into place.
+//! `sans-serif` once per process. A PNG is drawn into memory, encoded there (the `png` crate)
+//! and written by the output rule (crate::output): atomically, beside the target.
 
 mod panels;
 
@@ -154,7 +154,7 @@ impl StackedBars {
     }
 }
 
-/// Renders a `w` × `h` PNG at `path` with `draw` (temp file beside it, then rename).
+/// Renders a `w` × `h` PNG at `path` with `draw`.
 fn render_png(
     path: &Path,
     (w, h): (u32, u32),
@@ -167,22 +167,25 @@ fn render_png(
         path: path.to_path_buf(),
         message: m,
     };
-    // The bitmap encoder picks the format from the extension, so the temp name keeps `.png`.
-    // Rendered to a temporary file, then written by the output rule (crate::output), so a
-    // device or a symlink given as the PNG path is written, not replaced.
-    let live = crate::output::LiveTemp::new(crate::output::temp_beside(path, ".png"));
-    let tmp = live.path();
-    let result = (|| -> Result<Vec<u8>, Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw(&root)?;
-        root.present()?;
-        drop(root);
-        Ok(std::fs::read(tmp)?)
+    // Drawn into an RGB buffer and encoded in memory, then written by the output rule
+    // (crate::output): one temporary at most, and a device or a symlink given as the PNG path
+    // is written, not replaced.
+    let png = (|| -> Result<Vec<u8>, Box<dyn std::error::Error>> {
+        let mut rgb = vec![0u8; w as usize * h as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            root.fill(&WHITE)?;
+            draw(&root)?;
+            root.present()?;
+        }
+        let mut png = Vec::new();
+        let mut encoder = png::Encoder::new(&mut png, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.write_header()?.write_image_data(&rgb)?;
+        Ok(png)
     })()
-    .map_err(|e| err(e.to_string()));
-    let _ = std::fs::remove_file(tmp);
-    let png = result?;
+    .map_err(|e| err(e.to_string()))?;
     crate::output::write_atomically(path, |w| std::io::Write::write_all(w, &png))
         .map_err(|e| err(e.error.to_string()))
 }
@@ -197,7 +200,6 @@ pub fn learning_curves(path: &Path, runs: &[Curve]) -> Result<(), PlotError> {
     let figure = StepsFigure {
         size: (900, 560),
         title: "Validation success during training",
-        whole_steps: false,
         legend_font: 15,
     };
     figure.render(path, steps, |chart| {
@@ -228,10 +230,21 @@ struct StepsFigure<'a> {
     size: (u32, u32),
     /// The caption.
     title: &'a str,
-    /// Step labels as whole numbers (`25000`) instead of plotters' default.
-    whole_steps: bool,
     /// The legend's font size.
     legend_font: u32,
+}
+
+/// A step count as an axis label: whole below 10⁴ (`2500`), else in thousands or millions with
+/// at most two decimals (`25k`, `2.5M`, `20M`), so that 2·10⁷ fits under its tick.
+fn step_label(x: &f64) -> String {
+    let (v, unit) = match x.abs() {
+        a if a >= 1e6 => (x / 1e6, "M"),
+        a if a >= 1e4 => (x / 1e3, "k"),
+        _ => return format!("{x:.0}"),
+    };
+    let text = format!("{v:.2}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    format!("{text}{unit}")
 }
 
 /// The chart a [`StepsFigure`] draws its series on.
@@ -258,15 +271,12 @@ impl StepsFigure<'_> {
                 .x_label_area_size(42)
                 .y_label_area_size(56)
                 .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
-            let whole = |x: &f64| format!("{x:.0}");
             let mut mesh = chart.configure_mesh();
             mesh.x_desc("environment steps")
                 .y_desc("success ratio (validation set)")
                 .label_style((FONT, 14))
                 .axis_desc_style((FONT, 16));
-            if self.whole_steps {
-                mesh.x_label_formatter(&whole);
-            }
+            mesh.x_label_formatter(&step_label);
             mesh.draw()?;
             draw(&mut chart)?;
             chart
@@ -465,7 +475,6 @@ pub fn learning_bands(path: &Path, title: &str, bands: &[Band]) -> Result<(), Pl
     let figure = StepsFigure {
         size: (1100, 700),
         title,
-        whole_steps: true,
         legend_font: 12,
     };
     figure.render(path, steps, |chart| {
@@ -579,5 +588,25 @@ mod quantile_tests {
         assert_eq!(super::quantile(&v, 0.5), 2.5);
         assert_eq!(super::quantile(&v, 0.75), 3.25);
         assert_eq!(super::quantile(&[0.3], 0.5), 0.3);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::step_label;
+
+    #[test]
+    fn step_labels_are_short() {
+        for (x, label) in [
+            (0.0, "0"),
+            (2500.0, "2500"),
+            (25_000.0, "25k"),
+            (125_000.0, "125k"),
+            (2.5e6, "2.5M"),
+            (1.25e6, "1.25M"),
+            (2e7, "20M"),
+        ] {
+            assert_eq!(step_label(&x), label);
+        }
     }
 }

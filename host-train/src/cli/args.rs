@@ -2,11 +2,12 @@
 //! worker threads and the stop flag of a long job.
 
 use anyhow::{Context, Result};
-use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+use signal_hook::consts::SIGINT;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 use veer_core::risk::Grid;
 use veer_host::cli::check_workers;
+use veer_host::output::{signal_name, STOP_SIGNALS};
 
 /// Parses an action grid `N_UxN_R`, e.g. `11x11`.
 pub fn parse_grid(s: &str) -> Result<Grid, String> {
@@ -56,7 +57,7 @@ static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
 pub fn stop_flag(message: &'static str) -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])
+    let mut signals = signal_hook::iterator::Signals::new(STOP_SIGNALS)
         .context("installing the signal handler")?;
     std::thread::spawn(move || {
         for signal in signals.forever() {
@@ -66,23 +67,6 @@ pub fn stop_flag(message: &'static str) -> Result<Arc<AtomicBool>> {
         }
     });
     Ok(stop)
-}
-
-/// For the commands without a checkpoint to write (all but `train`, `study run` and `study
-/// task`, which take [`stop_flag`]): on SIGINT, SIGTERM or SIGHUP, remove the temporary files
-/// being written (`veer_host::output::LiveTemp`) and exit with 128 + the signal, as the default
-/// action would, but leaving no `.NAME.tmp-PID` behind.
-pub fn remove_temps_on_signal() -> Result<()> {
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])
-        .context("installing the signal handler")?;
-    std::thread::spawn(move || {
-        if let Some(signal) = signals.forever().next() {
-            veer_host::output::remove_live_temps();
-            eprintln!("\nstopped by {}", signal_name(signal));
-            std::process::exit(128 + signal);
-        }
-    });
-    Ok(())
 }
 
 /// A long job stopped by a signal with its checkpoint written: the exit status is the shell's
@@ -110,15 +94,6 @@ impl Stopped {
     /// The exit status, 128 + the signal.
     pub fn exit(&self) -> u8 {
         u8::try_from(128 + self.signal).unwrap_or(1)
-    }
-}
-
-fn signal_name(s: i32) -> &'static str {
-    match s {
-        SIGINT => "SIGINT",
-        SIGTERM => "SIGTERM",
-        SIGHUP => "SIGHUP",
-        _ => "a signal",
     }
 }
 

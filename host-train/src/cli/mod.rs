@@ -17,7 +17,7 @@ pub mod scenarios;
 pub mod study;
 pub mod train;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 /// `veer-train`.
@@ -75,7 +75,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(_) | Command::Study(study::StudyCmd::Run(_) | study::StudyCmd::Task(_))
     );
     if !checkpoints {
-        args::remove_temps_on_signal()?;
+        // The commands without a checkpoint: a signal removes the temporaries being written.
+        veer_host::output::remove_temps_on_signal().context("installing the signal handler")?;
     }
     match cli.command {
         Command::Pool(PoolCmd::Build(a)) => scenarios::pool_build(a),

@@ -30,6 +30,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 use veer_core::controller::Controller;
 use veer_core::dynamics::Dynamics;
+use veer_host::scenario::curriculum::CurriculumPool;
 use veer_host::scenario::set::{Expect, ScenarioSet};
 
 /// How a training run shows its progress.
@@ -131,20 +132,21 @@ fn run<D: Dynamics + Clone + Sync>(
     let mut next_checkpoint = (p.step / cfg.checkpoint_every + 1) * cfg.checkpoint_every;
     let mut interrupted = false;
     // The curriculum's draws (check() ties it to the scenarios env, so to a pool).
-    let curriculum = cfg.curriculum.zip(pool.as_ref().map(|p| &p.0));
+    let curriculum_pool = cfg
+        .curriculum
+        .and(pool.as_ref())
+        .map(|p| CurriculumPool::new(p.0.sampler()));
+    let curriculum = cfg.curriculum.zip(curriculum_pool.as_ref());
     if curriculum.is_some() && p.curriculum.is_none() {
         p.curriculum = Some(Default::default());
     }
     'episodes: while p.step < cfg.steps {
         let draw = match (curriculum, &p.curriculum) {
-            (Some((c, pool)), Some(rates)) => Some((
-                rates.draw_at(&c, pool.sampler(), env.seed(), p.episodes),
-                pool.cells(),
-            )),
+            (Some((c, pool)), Some(rates)) => Some(rates.draw_at(&c, pool, env.seed(), p.episodes)),
             _ => None,
         };
         let first = match draw {
-            Some((d, _)) => env.reset_to(d)?,
+            Some(d) => env.reset_to(d)?,
             None => env.reset(p.episodes)?,
         };
         let mut obs = first.as_slice().to_vec();
@@ -188,10 +190,10 @@ fn run<D: Dynamics + Clone + Sync>(
             }
             if st.done {
                 p.episodes += 1;
-                if let (Some((c, _)), Some(rates), Some((d, cells))) =
+                if let (Some((c, pool)), Some(rates), Some(d)) =
                     (curriculum, p.curriculum.as_mut(), draw)
                 {
-                    rates.observe(&c, d, cells, st.info.collision);
+                    rates.observe(&c, d, pool.cells(), st.info.collision);
                 }
                 break;
             }

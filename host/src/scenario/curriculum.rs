@@ -73,16 +73,52 @@ impl Default for Curriculum {
     }
 }
 
+/// A pool as the curriculum draws from it: its sampler, and the levels (hits) the pool holds
+/// per (N_obst, CR bin), found once (a run's pool does not change).
+#[derive(Debug)]
+pub struct CurriculumPool<'a> {
+    sampler: &'a Sampler,
+    levels: [[Vec<u16>; BINS]; 3],
+}
+
+impl<'a> CurriculumPool<'a> {
+    /// The curriculum's view of `sampler`'s pool.
+    pub fn new(sampler: &'a Sampler) -> Self {
+        let index = sampler.index();
+        let cells = index.cells();
+        let mut levels: [[Vec<u16>; BINS]; 3] = Default::default();
+        for (n, row) in levels.iter_mut().enumerate() {
+            for hits in 0..=u16::try_from(cells).unwrap_or(u16::MAX) {
+                if !index.bucket(n + 1, usize::from(hits)).is_empty() {
+                    row[cr_bin(hits, cells)].push(hits);
+                }
+            }
+        }
+        CurriculumPool { sampler, levels }
+    }
+
+    /// The cells of the pool's CR grid (what [`Curriculum::observe`] bins a draw's hits by).
+    pub fn cells(&self) -> u32 {
+        self.sampler.index().cells()
+    }
+}
+
 impl Curriculum {
-    /// Episode `e`'s draw under `config` over `sampler`'s pool (module docs).
-    pub fn draw_at(&self, config: &CurriculumConfig, sampler: &Sampler, seed: u64, e: u64) -> Draw {
+    /// Episode `e`'s draw under `config` over `pool` (module docs).
+    pub fn draw_at(
+        &self,
+        config: &CurriculumConfig,
+        pool: &CurriculumPool<'_>,
+        seed: u64,
+        e: u64,
+    ) -> Draw {
+        let (sampler, levels) = (pool.sampler, &pool.levels);
         let mut rng = stream(seed, e);
         if unit(&mut rng) < config.mix {
             return sampler.draw_with(&mut rng);
         }
         let index = sampler.index();
-        let levels = present_levels(sampler);
-        let (weight, total) = self.weights(&levels);
+        let (weight, total) = self.weights(levels);
         // The rates are in [0, 1] (never NaN), so this is: nothing fails where the pool reaches.
         if total <= 0.0 {
             // Nothing fails anywhere the pool reaches: the base distribution alone.
@@ -134,17 +170,17 @@ impl Curriculum {
         }
     }
 
-    /// The probability of each cell under `config` and the current rates, over `sampler`'s
-    /// pool: `[n − 1][bin]`, summing to 1 (what the next draws follow; for reports).
-    pub fn shares(&self, config: &CurriculumConfig, sampler: &Sampler) -> [[f64; BINS]; 3] {
-        let cells = sampler.index().cells();
+    /// The probability of each cell under `config` and the current rates, over `pool`:
+    /// `[n − 1][bin]`, summing to 1 (what the next draws follow; for reports).
+    pub fn shares(&self, config: &CurriculumConfig, pool: &CurriculumPool<'_>) -> [[f64; BINS]; 3] {
+        let (sampler, cells) = (pool.sampler, pool.cells());
         let mut base = [[0.0; BINS]; 3];
         for (n, row) in sampler.target().iter().enumerate() {
             for (hits, &p) in row.iter().enumerate() {
                 base[n][cr_bin(hits as u16, cells)] += p;
             }
         }
-        let (weight, total) = self.weights(&present_levels(sampler));
+        let (weight, total) = self.weights(&pool.levels);
         if total <= 0.0 {
             return base;
         }
@@ -170,21 +206,6 @@ impl Curriculum {
         let total = w.iter().flatten().sum();
         (w, total)
     }
-}
-
-/// The levels (hits) the pool holds, per (N_obst, CR bin).
-fn present_levels(sampler: &Sampler) -> [[Vec<u16>; BINS]; 3] {
-    let index = sampler.index();
-    let cells = index.cells();
-    let mut levels: [[Vec<u16>; BINS]; 3] = Default::default();
-    for (n, row) in levels.iter_mut().enumerate() {
-        for hits in 0..=u16::try_from(cells).unwrap_or(u16::MAX) {
-            if !index.bucket(n + 1, usize::from(hits)).is_empty() {
-                row[cr_bin(hits, cells)].push(hits);
-            }
-        }
-    }
-    levels
 }
 
 #[cfg(test)]
@@ -217,9 +238,10 @@ mod tests {
         s: &Sampler,
         draws: u64,
     ) -> [[f64; BINS]; 3] {
+        let pool = CurriculumPool::new(s);
         let mut f = [[0.0; BINS]; 3];
         for e in 0..draws {
-            let d = c.draw_at(cfg, s, 11, e);
+            let d = c.draw_at(cfg, &pool, 11, e);
             // The draw's record is the one of its cell (the index's ids encode N and hits).
             assert_eq!(d.index, u64::from(d.n_obst) * 1000 + u64::from(d.hits));
             f[usize::from(d.n_obst) - 1][cr_bin(d.hits, 121)] += 1.0 / draws as f64;
@@ -243,7 +265,7 @@ mod tests {
             ],
             ..Curriculum::default()
         };
-        let shares = c.shares(&cfg, &s);
+        let shares = c.shares(&cfg, &CurriculumPool::new(&s));
         let total: f64 = shares.iter().flatten().sum();
         assert!((total - 1.0).abs() < 1e-12, "{total}");
         // By hand: uniform over k = 1..=120 puts 24 levels (k ≥ 97) in (0.8, 1], N = 3 has 4/7
@@ -273,7 +295,7 @@ mod tests {
                 mix: 1.0,
                 rate: 0.05,
             },
-            &s,
+            &CurriculumPool::new(&s),
         );
         assert!(shares[2][4] > 1.5 * base[2][4]);
         assert!(shares[0][0] < base[0][0]);
@@ -282,13 +304,14 @@ mod tests {
     #[test]
     fn mix_one_is_the_base_distribution_and_fresh_rates_spread_evenly() {
         let s = sampler(full_index());
+        let pool = CurriculumPool::new(&s);
         let base = s.target();
         let all_base = Curriculum::default().shares(
             &CurriculumConfig {
                 mix: 1.0,
                 rate: 0.1,
             },
-            &s,
+            &pool,
         );
         for n in 0..3 {
             let by_bin: f64 = base[n].iter().sum();
@@ -300,7 +323,7 @@ mod tests {
                 mix: 0.0,
                 rate: 0.1,
             },
-            &s,
+            &pool,
         );
         assert!(uniform
             .iter()
@@ -321,8 +344,9 @@ mod tests {
             rate: 0.1,
         };
         let c = Curriculum::default();
+        let pool = CurriculumPool::new(&s);
         for e in 0..2000 {
-            let d = c.draw_at(&cfg, &s, 5, e);
+            let d = c.draw_at(&cfg, &pool, 5, e);
             assert!(d.index == 1100 || (3000..=3121).contains(&d.index), "{d:?}");
             assert!(s
                 .index()
@@ -375,8 +399,12 @@ mod tests {
         let back: Curriculum = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(back, c);
         let s = sampler(full_index());
+        let pool = CurriculumPool::new(&s);
         for e in 0..100 {
-            assert_eq!(c.draw_at(&cfg, &s, 9, e), back.draw_at(&cfg, &s, 9, e));
+            assert_eq!(
+                c.draw_at(&cfg, &pool, 9, e),
+                back.draw_at(&cfg, &pool, 9, e)
+            );
         }
     }
 
