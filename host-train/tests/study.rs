@@ -762,6 +762,7 @@ fn the_shipped_study_files_hold_the_papers_grids() {
         ("beyond-anneal.toml", 3),
         ("beyond-plain-6e6.toml", 3),
         ("beyond-anneal-2e7.toml", 3),
+        ("beyond-replay-1e6.toml", 3),
     ] {
         let s = Study::load(&studies.join(file), None).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         assert_eq!(s.runs.len(), runs, "{file}");
@@ -776,6 +777,7 @@ fn the_shipped_study_files_hold_the_papers_grids() {
             ("2e7", 3), // beyond-2e7 and beyond-anneal-2e7
             ("robot", 2),
             ("anneal", 2),
+            ("replay-1e6", 3),
         ]
         .iter()
         .find(|(k, _)| file.ends_with(&format!("-{k}.toml")))
@@ -787,6 +789,10 @@ fn the_shipped_study_files_hold_the_papers_grids() {
                 "{file}: {}",
                 r.config.validation.display()
             );
+        }
+        // beyond-replay-1e6 is beyond-2e7 with Fujimoto's buffer of 10⁶.
+        if file == "beyond-replay-1e6.toml" {
+            assert!(s.runs.iter().all(|r| r.config.td3.replay_size == 1_000_000));
         }
         // Issue 28's runs continue the reproduction's: beyond-2e7's, both beyond-anneal's and
         // their control's ids are repro-main-5m's mu1-s0.5 runs', beyond-robot's repro-models' robot
