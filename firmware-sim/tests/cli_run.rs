@@ -448,54 +448,16 @@ fn sweep_checks_its_output_directory_first() {
 #[cfg(unix)]
 #[test]
 fn a_signal_during_a_write_leaves_no_temporary() {
-    use std::time::{Duration, Instant};
     let dir = scratch("signal");
+    // The whole validation set's trace: 59 MB, written (and fsynced) at the end.
+    let trace = dir.join("trace.jsonl");
     let mut checked = 0;
     for (signal, code) in [("INT", 130), ("TERM", 143)] {
-        // The whole validation set's trace: ≈ 2·10⁵ lines, written (and fsynced) at the end.
-        let trace = dir.join("trace.jsonl");
-        let child = Command::new(env!("CARGO_BIN_EXE_veer-sim"))
-            .args(["run", "--scenarios", &val(), "--trace", s(&trace)])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let temps = || {
-            fs::read_dir(&dir)
-                .unwrap()
-                .filter_map(|e| e.ok())
-                .filter(|e| {
-                    e.file_name()
-                        .to_string_lossy()
-                        .starts_with(".trace.jsonl.tmp-")
-                })
-                .count()
-        };
-        let start = Instant::now();
-        while temps() == 0 {
-            assert!(
-                start.elapsed() < Duration::from_secs(120),
-                "no temporary appeared"
-            );
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        let kill = Command::new("kill")
-            .args([&format!("-{signal}"), &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(kill.success());
-        let done = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&done.stderr);
-        if done.status.success() {
-            eprintln!("the trace was written before SIG{signal}");
-            fs::remove_file(&trace).unwrap();
-            continue;
-        }
-        assert_eq!(done.status.code(), Some(code), "SIG{signal}: {err}");
-        assert!(err.contains(&format!("stopped by SIG{signal}")), "{err}");
-        assert_eq!(temps(), 0, "SIG{signal} left a temporary");
-        assert!(!trace.exists(), "SIG{signal}: a partial output");
-        checked += 1;
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_veer-sim"));
+        cmd.args(["run", "--scenarios", &val(), "--trace", s(&trace)]);
+        checked += usize::from(veer_testkit::signals::signal_during_write(
+            cmd, &trace, signal, code,
+        ));
     }
     assert!(
         checked > 0,

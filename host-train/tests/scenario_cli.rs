@@ -1062,7 +1062,6 @@ fn errors_name_the_file_the_record_and_the_field() {
 #[cfg(unix)]
 #[test]
 fn a_signal_during_a_write_leaves_no_temporary() {
-    use std::time::{Duration, Instant};
     let dir = tempfile::tempdir().unwrap();
     let pool = dir.path().join("big.pool");
     let p = pool.to_str().unwrap();
@@ -1081,51 +1080,15 @@ fn a_signal_during_a_write_leaves_no_temporary() {
         "--out",
         p,
     ]);
+    let out = dir.path().join("big.jsonl");
     let mut checked = 0;
     for (signal, code) in [("INT", 130), ("TERM", 143)] {
-        let out = dir.path().join("big.jsonl");
-        let child = Command::new(env!("CARGO_BIN_EXE_veer-train"))
-            .args(["scenarios", "export", "--profile", "paper-text", p, "--out"])
-            .arg(&out)
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let temps = || {
-            std::fs::read_dir(dir.path())
-                .unwrap()
-                .filter_map(|e| e.ok())
-                .filter(|e| {
-                    e.file_name()
-                        .to_string_lossy()
-                        .starts_with(".big.jsonl.tmp-")
-                })
-                .count()
-        };
-        // Wait until the temporary is being written, then signal.
-        let start = Instant::now();
-        while temps() == 0 {
-            assert!(
-                start.elapsed() < Duration::from_secs(60),
-                "no temporary appeared"
-            );
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        let kill = Command::new("kill")
-            .args([&format!("-{signal}"), &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(kill.success());
-        let done = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&done.stderr);
-        if done.status.success() {
-            // The export finished before the signal arrived: nothing to check this round.
-            eprintln!("export finished before SIG{signal}");
-            continue;
-        }
-        assert_eq!(done.status.code(), Some(code), "SIG{signal}: {err}");
-        assert_eq!(temps(), 0, "SIG{signal} left a temporary");
-        assert!(!out.exists(), "SIG{signal}: a partial output");
-        checked += 1;
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_veer-train"));
+        cmd.args(["scenarios", "export", "--profile", "paper-text", p, "--out"])
+            .arg(&out);
+        checked += usize::from(veer_testkit::signals::signal_during_write(
+            cmd, &out, signal, code,
+        ));
     }
     assert!(
         checked > 0,

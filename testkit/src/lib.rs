@@ -14,6 +14,8 @@
 pub mod actors;
 #[cfg(feature = "scenarios")]
 pub mod scenarios;
+#[cfg(all(feature = "signals", unix))]
+pub mod signals;
 
 /// Knuth's MMIX LCG, s ← 6364136223846793005·s + 1442695040888963407 (mod 2⁶⁴); every draw
 /// advances it once and reads the new state.
