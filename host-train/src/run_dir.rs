@@ -40,6 +40,9 @@ impl RunDir {
     pub const CURVE: &'static str = "learning_curve.png";
     /// The latest actor, veer's weights file.
     pub const ACTOR: &'static str = "actor.veer";
+    /// The actor of the best validation so far, counting only validations from `qat_from` on
+    /// when the run has one (those actors are on the int8 grid); the first of equal ones.
+    pub const ACTOR_BEST: &'static str = "actor-best.veer";
     /// The final actor as ONNX.
     pub const ACTOR_ONNX: &'static str = "actor.onnx";
     /// A study's outcome of the run, written last.
@@ -48,12 +51,13 @@ impl RunDir {
     pub const LOCK: &'static str = "run.lock";
 
     /// Every file a run directory may hold.
-    pub const FILES: [&'static str; 8] = [
+    pub const FILES: [&'static str; 9] = [
         Self::CONFIG,
         Self::CHECKPOINT,
         Self::METRICS,
         Self::CURVE,
         Self::ACTOR,
+        Self::ACTOR_BEST,
         Self::ACTOR_ONNX,
         Self::DONE,
         Self::LOCK,

@@ -214,6 +214,57 @@ fn a_curriculum_run_counts_its_episodes_and_resumes_bit_identically() {
     assert!(!tmp.path().join("box").exists());
 }
 
+/// `actor-best.veer` is the actor of the first best validation from `qat_from` on: the same
+/// bytes as the `actor.veer` of the same run stopped at that validation's step (training is
+/// deterministic), on the int8 grid, and never one from before `qat_from`.
+#[test]
+fn the_best_actor_is_the_one_of_the_best_validation_from_qat_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pool, val) = fixtures(tmp.path());
+    let cfg = TrainConfig {
+        validate_every: 250,
+        qat_from: Some(2250),
+        ..config(&pool, &val, EnvKind::Scenarios, 4000)
+    };
+    let long = tmp.path().join("long");
+    run(&cfg, &long, false, false).unwrap();
+    let rows: Vec<(u64, f64)> = std::fs::read_to_string(long.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[0].parse().unwrap(), c[2].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.len(), 16);
+    // The first maximum among the validations at 2250 and after, by hand. (On the CPUs here the
+    // best validation of all, 0.433, comes before QAT, at 2000, and is equalled at 3750 and
+    // 4000: the rule must skip the first and take the second.)
+    let mut best = (0, f64::NEG_INFINITY);
+    for &(step, success) in rows.iter().filter(|r| r.0 >= 2250) {
+        if success > best.1 {
+            best = (step, success);
+        }
+    }
+    let short = tmp.path().join("short");
+    run(
+        &TrainConfig {
+            steps: best.0,
+            ..cfg
+        },
+        &short,
+        false,
+        false,
+    )
+    .unwrap();
+    let chosen = std::fs::read(long.join("actor-best.veer")).unwrap();
+    assert!(chosen == std::fs::read(short.join("actor.veer")).unwrap());
+    assert!(veer_train::quantize::on_int8_grid(
+        &ActorParams::from_weights_file(&chosen).unwrap()
+    ));
+}
+
 #[test]
 fn quantization_aware_fine_tuning_resumes_a_finished_run() {
     let tmp = tempfile::tempdir().unwrap();

@@ -187,6 +187,12 @@ fn run<D: Dynamics + Clone + Sync>(
                 p.loss_sum = [0.0; 2];
                 p.loss_count = (0, 0);
                 write_outputs(dir, cfg, &td3, &p)?;
+                if is_new_best(cfg, &p.metrics) {
+                    dir.write(
+                        RunDir::ACTOR_BEST,
+                        &actor_params(cfg, &td3).to_weights_file()?,
+                    )?;
+                }
             }
             if st.done {
                 p.episodes += 1;
@@ -415,6 +421,21 @@ fn actor_params(cfg: &TrainConfig, td3: &Td3) -> ActorParams {
         widths: td3.actor_widths(),
         params: td3.actor_params(),
     }
+}
+
+/// Whether the last validation of `metrics` beats every earlier one that counts for
+/// [`RunDir::ACTOR_BEST`]: those from `qat_from` on when the run has one, else all. Derived from
+/// the metrics alone, so a resumed run goes on choosing by the same rule.
+fn is_new_best(cfg: &TrainConfig, metrics: &[MetricsRow]) -> bool {
+    let from = cfg.qat_from.unwrap_or(0);
+    let Some((last, earlier)) = metrics.split_last() else {
+        return false;
+    };
+    last.step >= from
+        && earlier
+            .iter()
+            .filter(|r| r.step >= from)
+            .all(|r| last.success > r.success)
 }
 
 /// The validation of the current actor: a row of `metrics.csv`.
