@@ -493,6 +493,30 @@ fn report_gives_the_steps_each_configuration_took_to_reach_a_level() {
         index.contains("2/3: 1.50·10⁶ [1.00·10⁶, 2.00·10⁶]"),
         "{index}"
     );
+    // Plateaus: every curve ends at 3·10⁶, so the windows are (0, 10⁶], (10⁶, 2·10⁶] and the
+    // last 10⁶, (2·10⁶, 3·10⁶]; one validation each here, so the means are the columns'.
+    let csv = std::fs::read_to_string(study.dir.join("report/plateaus.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let windows: Vec<(&str, &str)> = rows.iter().map(|r| (r[1], r[2])).collect();
+    assert_eq!(
+        windows,
+        [
+            ("0", "1000000"),
+            ("1000000", "2000000"),
+            ("2000000", "3000000")
+        ]
+    );
+    for (row, column) in rows.iter().zip(0..) {
+        let mean = curves.iter().map(|c| c[column]).sum::<f64>() / 3.0;
+        let got: f64 = row[4].parse().unwrap();
+        assert!((got - mean).abs() < 1e-6, "{row:?} vs {mean}"); // 6 decimals in the CSV
+        assert_eq!(row[3], "3");
+    }
+    assert!(index.contains("| (2·10⁶, 3·10⁶] |"), "{index}");
     // With the seed its only axis, the study is one configuration: a well-formed table of one
     // row (a header and a separator of as many cells).
     let configs = std::fs::read_to_string(study.dir.join("report/configs.md")).unwrap();

@@ -9,9 +9,15 @@
 //! and the first validation step at which they did (median over those runs, statrs, and the
 //! range). A single validation of 2000 scenarios has a standard error of ≈ 0.006 near 0.9, so the
 //! first crossing is an early estimate of when a run gets there, by about that much.
+//!
+//! And where a configuration levels off (`report/plateaus.{md,csv}`): each run's mean validation
+//! success over windows of its learning curve — between consecutive [`BUDGETS`], and its last
+//! 10⁶ steps (the quantization-aware phase of issue 28's runs) — then mean ± 95 % interval over
+//! the seeds. A window's mean averages tens of validations, so it is steadier than the final
+//! one, which swings by ±1–2 points between consecutive validations once a run has plateaued.
 
 use super::figures::RunCurves;
-use super::table::{csv_field, csv_number, mean_ci_text, put};
+use super::table::{csv_field, csv_number, mean_ci_csv, mean_ci_text, put};
 use super::{Outcome, Run};
 use crate::stats::MeanCi;
 use anyhow::Result;
@@ -161,9 +167,114 @@ pub(super) fn milestones(
     Ok(vec![m, c])
 }
 
+/// The windows (from, to] of `plateaus.md` for curves that all end at `last`: those between
+/// consecutive budgets (from 0) up to `last`, and the last 10⁶ steps.
+fn windows(last: u64) -> Vec<(u64, u64)> {
+    let mut w: Vec<(u64, u64)> = std::iter::once(0)
+        .chain(BUDGETS)
+        .zip(BUDGETS)
+        .filter(|&(_, to)| to <= last)
+        .collect();
+    let tail = (last.saturating_sub(1_000_000), last);
+    if last > 0 && !w.contains(&tail) {
+        w.push(tail);
+    }
+    w
+}
+
+/// The mean of `curve`'s validations in the window (from, to], if it has any there.
+fn window_mean(curve: &[(u64, f64)], (from, to): (u64, u64)) -> Option<f64> {
+    let v: Vec<f64> = curve
+        .iter()
+        .filter(|p| p.0 > from && p.0 <= to)
+        .map(|p| p.1)
+        .collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Writes `plateaus.md` and `plateaus.csv` for `configs` (module docs), over the steps every
+/// finished run's curve reaches; returns the files written (none without a finished run).
+pub(super) fn plateaus(
+    curves: &RunCurves,
+    configs: &[(String, Vec<&(&Run, Outcome)>)],
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let per_config: Vec<Vec<&Vec<(u64, f64)>>> = configs
+        .iter()
+        .map(|(_, m)| m.iter().filter_map(|r| curves.get(&r.0.id)).collect())
+        .collect();
+    let Some(last) = per_config
+        .iter()
+        .flatten()
+        .map(|c| c.last().map_or(0, |p| p.0))
+        .min()
+    else {
+        return Ok(Vec::new());
+    };
+    let windows = windows(last);
+    let steps = |s: u64| match s {
+        0 => "0".to_string(),
+        s => format!("{}·10⁶", s as f64 / 1e6),
+    };
+    let mut md = String::from(
+        "Mean validation success over windows of the learning curve: each run's mean over its \
+         validations in the window, then mean ± 95 % interval over the seeds.\n\n| \
+         configuration |",
+    );
+    for &(from, to) in &windows {
+        write!(md, " ({}, {}] |", steps(from), steps(to))?;
+    }
+    md += "\n|---|";
+    md += &"---:|".repeat(windows.len());
+    md += "\n";
+    let mut csv = String::from("configuration,from_step,to_step,runs,success,ci95\n");
+    for ((label, _), c) in configs.iter().zip(&per_config) {
+        write!(md, "| {label} (n={}) |", c.len())?;
+        for &w in &windows {
+            let v: Vec<f64> = c.iter().filter_map(|curve| window_mean(curve, w)).collect();
+            let m = MeanCi::of(&v);
+            write!(md, " {} |", mean_ci_text(&m))?;
+            writeln!(
+                csv,
+                "{},{},{},{},{}",
+                csv_field(label),
+                w.0,
+                w.1,
+                m.n,
+                mean_ci_csv(&m)
+            )?;
+        }
+        md += "\n";
+    }
+    let (m, c) = (dir.join("plateaus.md"), dir.join("plateaus.csv"));
+    put(&m, &md)?;
+    put(&c, &csv)?;
+    Ok(vec![m, c])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_windows_are_the_budgets_reached_and_the_last_million_steps() {
+        assert_eq!(
+            windows(20_000_000),
+            [
+                (0, 1_000_000),
+                (1_000_000, 2_000_000),
+                (2_000_000, 5_000_000),
+                (5_000_000, 10_000_000),
+                (10_000_000, 20_000_000),
+                (19_000_000, 20_000_000)
+            ]
+        );
+        assert_eq!(windows(1_000_000), [(0, 1_000_000)]);
+        assert_eq!(windows(500_000), [(0, 500_000)]);
+        let curve = [(1, 0.5), (2, 0.7), (3, 0.9)];
+        assert_eq!(window_mean(&curve, (1, 3)), Some(0.8));
+        assert_eq!(window_mean(&curve, (3, 9)), None);
+    }
 
     #[test]
     fn the_first_crossing_is_the_first_validation_at_or_above_the_level() {

@@ -314,6 +314,12 @@ pub fn write(study: &Study) -> Result<Written> {
         md += &std::fs::read_to_string(m)?;
     }
     files.extend(milestones);
+    let plateaus = super::ranking::plateaus(&curves, &labelled, &dir)?;
+    if let Some(m) = plateaus.first() {
+        md += "\n## Where the validation success levels off\n\n";
+        md += &std::fs::read_to_string(m)?;
+    }
+    files.extend(plateaus);
     let layout = super::two_way::write(study, &done, &dir)?;
     if let Some(m) = layout.first() {
         md += "\n## CR distribution × obstacle ratio\n\n";
