@@ -40,7 +40,7 @@ impl RunDir {
     pub const CURVE: &'static str = "learning_curve.png";
     /// The latest actor, veer's weights file.
     pub const ACTOR: &'static str = "actor.veer";
-    /// The actor of the best validation so far, counting only validations from `qat_from` on
+    /// The actor of the best validation so far, counting only validations after `qat_from`
     /// when the run has one (those actors are on the int8 grid); the first of equal ones.
     pub const ACTOR_BEST: &'static str = "actor-best.veer";
     /// The final actor as ONNX.

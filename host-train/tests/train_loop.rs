@@ -214,11 +214,11 @@ fn a_curriculum_run_counts_its_episodes_and_resumes_bit_identically() {
     assert!(!tmp.path().join("box").exists());
 }
 
-/// `actor-best.veer` is the actor of the first best validation from `qat_from` on: the same
+/// `actor-best.veer` is the actor of the first best validation after `qat_from`: the same
 /// bytes as the `actor.veer` of the same run stopped at that validation's step (training is
-/// deterministic), on the int8 grid, and never one from before `qat_from`.
+/// deterministic), on the int8 grid, and never one from before QAT.
 #[test]
-fn the_best_actor_is_the_one_of_the_best_validation_from_qat_on() {
+fn the_best_actor_is_the_one_of_the_best_validation_after_the_qat_start() {
     let tmp = tempfile::tempdir().unwrap();
     let (pool, val) = fixtures(tmp.path());
     let cfg = TrainConfig {
@@ -238,11 +238,11 @@ fn the_best_actor_is_the_one_of_the_best_validation_from_qat_on() {
         })
         .collect();
     assert_eq!(rows.len(), 16);
-    // The first maximum among the validations at 2250 and after, by hand. (On the CPUs here the
+    // The first maximum among the validations after 2250, by hand. (On the CPUs here the
     // best validation of all, 0.433, comes before QAT, at 2000, and is equalled at 3750 and
     // 4000: the rule must skip the first and take the second.)
     let mut best = (0, f64::NEG_INFINITY);
-    for &(step, success) in rows.iter().filter(|r| r.0 >= 2250) {
+    for &(step, success) in rows.iter().filter(|r| r.0 > 2250) {
         if success > best.1 {
             best = (step, success);
         }

@@ -424,17 +424,19 @@ fn actor_params(cfg: &TrainConfig, td3: &Td3) -> ActorParams {
 }
 
 /// Whether the last validation of `metrics` beats every earlier one that counts for
-/// [`RunDir::ACTOR_BEST`]: those from `qat_from` on when the run has one, else all. Derived from
-/// the metrics alone, so a resumed run goes on choosing by the same rule.
+/// [`RunDir::ACTOR_BEST`]: those after `qat_from` when the run has one, else all. The
+/// validation at step `qat_from` itself does not count: it comes after the last step before
+/// quantization-aware training, so its actor is not yet on the grid. Derived from the metrics
+/// alone, so a resumed run goes on choosing by the same rule.
 fn is_new_best(cfg: &TrainConfig, metrics: &[MetricsRow]) -> bool {
-    let from = cfg.qat_from.unwrap_or(0);
+    let after = cfg.qat_from.unwrap_or(0);
     let Some((last, earlier)) = metrics.split_last() else {
         return false;
     };
-    last.step >= from
+    last.step > after
         && earlier
             .iter()
-            .filter(|r| r.step >= from)
+            .filter(|r| r.step > after)
             .all(|r| last.success > r.success)
 }
 
@@ -476,4 +478,42 @@ fn write_outputs(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, p: &LoopState) -> R
         veer_host::plot::learning_curves(&dir.file(RunDir::CURVE), &[(label, points)])?;
     }
     dir.write(RunDir::ACTOR, &actor_params(cfg, td3).to_weights_file()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use veer_host::model::ModelKind;
+
+    /// Validations every 250 steps with these successes.
+    fn rows(success: &[f64]) -> Vec<MetricsRow> {
+        success
+            .iter()
+            .zip(1..)
+            .map(|(&success, i)| MetricsRow {
+                step: 250 * i,
+                episodes: 0,
+                success,
+                success_n: [success; 3],
+                success_cr: [success; 5],
+                critic_loss: 0.0,
+                actor_loss: 0.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_validation_at_the_qat_start_is_not_a_best_actor() {
+        let mut cfg = TrainConfig::new(ModelKind::PointMass);
+        cfg.qat_from = Some(500);
+        let m = rows(&[0.9, 0.95, 0.5, 0.6, 0.6]);
+        // Step by step: 250 and 500 (0.95, the last actor before QAT) are not candidates, 750 is
+        // the first, 1000 beats it, 1250 only equals 1000.
+        let best: Vec<bool> = (1..=m.len()).map(|k| is_new_best(&cfg, &m[..k])).collect();
+        assert_eq!(best, [false, false, true, true, false]);
+        // Without QAT every validation counts.
+        cfg.qat_from = None;
+        let best: Vec<bool> = (1..=m.len()).map(|k| is_new_best(&cfg, &m[..k])).collect();
+        assert_eq!(best, [true, true, false, false, false]);
+    }
 }
