@@ -49,7 +49,7 @@ fn shipped<D: Dynamics + Clone + Sync>(model: D) {
     // are on the int8 grid and only the int16 activations round: issue 4's targets (max ≤ 0.02,
     // mean ≤ 0.005) hold for the ship. Actors trained longer have a higher gain at their
     // switching points: the point mass's max is 0.0093 after 1.1·10⁶ steps, 0.058 after 8·10⁶,
-    // 0.074 after the 2·10⁷ shipped since (issue 28); the robot's 0.0094 after 2·10⁶, 0.032
+    // 0.074 and 0.070 after the 2·10⁷ ones shipped since (issue 28); the robot's 0.0094 after 2·10⁶, 0.032
     // after the 10⁷ shipped since: one activation scale per layer, which the weight grid
     // requires, at 16 bits cannot do better there. Recorded as open in docs/quantization.md;
     // the bounds below are the shipped actors' measured figures, not the target.
