@@ -62,7 +62,6 @@ pub(super) fn write(
     }
     // Rank 1 is the best mean at that budget.
     let rank = |k: usize, i: usize| 1 + at.iter().filter(|r| r[k].mean > at[i][k].mean).count();
-    let steps = |b: u64| format!("{}·10⁶", b as f64 / 1e6);
     let mut md = format!(
         "Validation success at each budget (mean ± 95 % interval over seeds) and the rank among \
          the {} configurations (1 = best).\n\n| configuration |",
@@ -96,6 +95,14 @@ pub(super) fn write(
     put(&m, &md)?;
     put(&c, &csv)?;
     Ok(vec![m, c])
+}
+
+/// A step count as the tables' headers write it: `0`, `2.5·10⁶`.
+fn steps(s: u64) -> String {
+    match s {
+        0 => "0".to_string(),
+        s => format!("{}·10⁶", s as f64 / 1e6),
+    }
 }
 
 /// The levels of `milestones.md`.
@@ -212,10 +219,6 @@ pub(super) fn plateaus(
         return Ok(Vec::new());
     };
     let windows = windows(last);
-    let steps = |s: u64| match s {
-        0 => "0".to_string(),
-        s => format!("{}·10⁶", s as f64 / 1e6),
-    };
     let mut md = String::from(
         "Mean validation success over windows of the learning curve: each run's mean over its \
          validations in the window, then mean ± 95 % interval over the seeds.\n\n| \
