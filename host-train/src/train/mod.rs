@@ -186,12 +186,9 @@ fn run<D: Dynamics + Clone + Sync>(
                 p.metrics.push(row);
                 p.loss_sum = [0.0; 2];
                 p.loss_count = (0, 0);
-                write_outputs(dir, cfg, &td3, &p)?;
+                let actor = write_outputs(dir, cfg, &td3, &p)?;
                 if is_new_best(cfg, &p.metrics) {
-                    dir.write(
-                        RunDir::ACTOR_BEST,
-                        &actor_params(cfg, &td3).to_weights_file()?,
-                    )?;
+                    dir.write(RunDir::ACTOR_BEST, &actor)?;
                 }
             }
             if st.done {
@@ -466,8 +463,9 @@ fn validate<D: Dynamics + Clone + Sync>(
     })
 }
 
-/// metrics.csv, the learning curve and the latest actor, each written atomically.
-fn write_outputs(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, p: &LoopState) -> Result<()> {
+/// metrics.csv, the learning curve and the latest actor, each written atomically; returns the
+/// actor's bytes (for `actor-best.veer`).
+fn write_outputs(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, p: &LoopState) -> Result<Vec<u8>> {
     dir.write_metrics(&p.metrics)?;
     if !p.metrics.is_empty() {
         let label = match cfg.env {
@@ -477,7 +475,9 @@ fn write_outputs(dir: &RunDir, cfg: &TrainConfig, td3: &Td3, p: &LoopState) -> R
         let points = p.metrics.iter().map(|r| (r.step, r.success)).collect();
         veer_host::plot::learning_curves(&dir.file(RunDir::CURVE), &[(label, points)])?;
     }
-    dir.write(RunDir::ACTOR, &actor_params(cfg, td3).to_weights_file()?)
+    let actor = actor_params(cfg, td3).to_weights_file()?;
+    dir.write(RunDir::ACTOR, &actor)?;
+    Ok(actor)
 }
 
 #[cfg(test)]
